@@ -4,6 +4,19 @@
 reproduce *ARGS:
     cargo run --release -p dhis-cli -- reproduce {{ARGS}}
 
+# Figures 5–13, report.md and a self-contained report.html from the reproduced results.
+report *ARGS:
+    cargo run --release -p dhis-cli -- reproduce --out results --quiet
+    cargo run --release -p dhis-cli -- report results {{ARGS}}
+
+# Regenerate docs/figures and the claims table of docs/results.md (tests check both are current).
+docs-figures:
+    cargo run --release -p dhis-cli -- reproduce --out target/docs-results --quiet
+    cargo run --release -p dhis-cli -- report target/docs-results --out target/docs-report --format svg
+    mkdir -p docs/figures && cp target/docs-report/fig*.svg docs/figures/
+    cargo run --release -p dhis-cli -- check-claims target/docs-results --out target/docs-claims.md || test $? -eq 1
+    python3 tests/python/splice_claims.py docs/results.md target/docs-claims.md
+
 # The Figure 5 handling runs with the built-in defaults.
 simulate *ARGS:
     cargo run --release -p dhis-cli -- simulate {{ARGS}}

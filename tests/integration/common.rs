@@ -33,3 +33,15 @@ pub fn documented_columns(file: &str) -> Vec<String> {
         .map(|l| l.split('|').nth(1).unwrap().trim().to_string())
         .collect()
 }
+
+/// The paper studies reproduced once per test binary (`dhis reproduce`), shared by every test
+/// that reads them; they never write into it.
+pub fn paper_results() -> &'static Path {
+    static DIR: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    DIR.get_or_init(|| {
+        let dir = scratch("paper_results");
+        let o = dhis_env(&["reproduce", "--out", dir.to_str().unwrap(), "--quiet"], &[]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        dir
+    })
+}

@@ -1,10 +1,12 @@
 //! The dhis integration tests: one binary, one module per capability.
 //!
 //! Model and ride tests check the physics against closed forms and second methods; CLI tests
-//! run the built `dhis` binary end to end.
+//! run the built `dhis` binary end to end; report tests draw and check the paper's figures from
+//! one shared `dhis reproduce`.
 
 mod cli;
 mod common;
 mod model;
+mod report;
 mod ride;
 mod study;

@@ -10,7 +10,7 @@ use arrow::record_batch::RecordBatch;
 use dhis_study::{Design, Study};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 
-use crate::common::{dhis_env as dhis, documented_columns as documented, scratch};
+use crate::common::{dhis_env as dhis, documented_columns as documented, paper_results, scratch};
 
 fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     let p = dir.join(name);
@@ -251,9 +251,7 @@ fn three_shards_merged_equal_the_unsharded_files() {
 
 #[test]
 fn reproduce_writes_every_paper_figure_folder() {
-    let dir = scratch("reproduce");
-    let o = dhis(&["reproduce", "--out", dir.to_str().unwrap(), "--quiet"], &[]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let dir = paper_results();
     for fig in ["fig05", "fig06", "fig07", "fig08", "fig09", "fig10", "fig11", "fig12", "fig13"] {
         assert!(dir.join(fig).join("runs.parquet").exists(), "{fig}");
     }

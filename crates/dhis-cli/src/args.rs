@@ -49,8 +49,82 @@ pub enum Command {
     /// Join the part files of sharded runs (`dhis run --shard K/N`) into the files an
     /// unsharded run writes.
     Merge(MergeArgs),
+    /// Draw the paper's Figures 5–13 from a `dhis reproduce` folder and write report.md and a
+    /// self-contained report.html beside them (g(x) tables, parameter ranking, claims table).
+    Report(ReportArgs),
+    /// Check the paper's qualitative claims against a `dhis reproduce` folder.
+    ///
+    /// Prints a Markdown table: claim, the figure it comes from, what dhis measured, and whether
+    /// it holds. Exit status: 0 when every claim holds, 1 when any does not, 2 on an error
+    /// (missing or unreadable results).
+    CheckClaims(CheckClaimsArgs),
     /// List every parameter name accepted by --set, with unit, default and valid range.
     Params,
+}
+
+/// Figure file formats of `dhis report`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum FormatArg {
+    /// Scalable vector graphics.
+    Svg,
+    /// Portable network graphics.
+    Png,
+    /// Both.
+    Both,
+}
+
+#[derive(Args)]
+pub struct ReportArgs {
+    /// Folder written by `dhis reproduce` (one subfolder per figure).
+    #[arg(value_name = "RESULTS_DIR")]
+    pub results: PathBuf,
+    /// Where to write the figures and the report. Default: RESULTS_DIR/report.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Figure file format. The Markdown shows the PNG and the HTML inlines the SVG when both
+    /// are written.
+    #[arg(long, value_enum, default_value = "both")]
+    pub format: FormatArg,
+}
+
+#[derive(Args)]
+pub struct CheckClaimsArgs {
+    /// Folder written by `dhis reproduce`.
+    #[arg(value_name = "RESULTS_DIR")]
+    pub results: PathBuf,
+    /// Also write the table to this file.
+    #[arg(long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+}
+
+/// A validated `dhis report`.
+pub struct ReportConfig {
+    pub results: PathBuf,
+    pub out: PathBuf,
+    pub formats: Vec<dhis_report::Format>,
+}
+
+fn results_dir(dir: &Path) -> Result<()> {
+    if !dir.is_dir() {
+        bail!("{}: not a folder; `dhis reproduce --out {}` writes one", dir.display(), dir.display());
+    }
+    Ok(())
+}
+
+pub fn report_config(a: ReportArgs) -> Result<ReportConfig> {
+    results_dir(&a.results)?;
+    let formats = match a.format {
+        FormatArg::Svg => vec![dhis_report::Format::Svg],
+        FormatArg::Png => vec![dhis_report::Format::Png],
+        FormatArg::Both => vec![dhis_report::Format::Png, dhis_report::Format::Svg],
+    };
+    let out = a.out.unwrap_or_else(|| a.results.join("report"));
+    Ok(ReportConfig { results: a.results, out, formats })
+}
+
+pub fn check_claims_config(a: CheckClaimsArgs) -> Result<CheckClaimsArgs> {
+    results_dir(&a.results)?;
+    Ok(a)
 }
 
 #[derive(Args)]

@@ -2,6 +2,7 @@
 //! suspensions. `main` only parses, validates into a typed config and dispatches.
 
 mod args;
+mod report;
 mod ride;
 mod simulate;
 mod study;
@@ -27,6 +28,14 @@ fn main() -> ExitCode {
             args::reproduce_config(a).map_err(Failure::Usage).and_then(|c| study::reproduce(&c).map_err(Failure::Run))
         }
         args::Command::Merge(a) => study::merge(&a.dirs, a.out.as_deref()).map_err(Failure::Run),
+        args::Command::Report(a) => {
+            args::report_config(a).map_err(Failure::Usage).and_then(|c| report::report(&c).map_err(Failure::Run))
+        }
+        args::Command::CheckClaims(a) => match args::check_claims_config(a).and_then(|c| report::check_claims(&c)) {
+            Ok(true) => Ok(()),
+            Ok(false) => return ExitCode::from(1),
+            Err(e) => Err(Failure::Usage(e)),
+        },
         args::Command::Params => {
             args::print_params();
             Ok(())

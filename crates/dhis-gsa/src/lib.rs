@@ -1,0 +1,1 @@
+//! dhis-gsa: global sensitivity analysis on the unit hypercube. Pure computation.

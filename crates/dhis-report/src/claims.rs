@@ -1,0 +1,545 @@
+//! The paper's qualitative claims (Sections 4.1, 4.2 and 5) as checks against a results
+//! folder. Each check states its criterion in numbers, so "holds" means the same thing every
+//! time: a curve *falls* when it ends lower than it starts and no step between neighbouring
+//! points rises by more than [`STEP_TOLERANCE`] of its spread.
+
+use crate::ReportError;
+use crate::labels::{MODES, TABLE3_LABELS};
+use crate::results::{Curve, Results};
+
+/// A step against the trend smaller than this fraction of the curve's spread is flat, not a
+/// reversal: neighbouring points of a sweep differ by integration and peak-refinement noise.
+pub const STEP_TOLERANCE: f64 = 0.005;
+
+/// "Slightly" (Fig 11a): a relative change over the whole sweep below this.
+pub const SLIGHT: f64 = 0.05;
+
+/// "Negligible" (Fig 11c): a relative spread below this.
+pub const NEGLIGIBLE: f64 = 0.02;
+
+/// "Flattens" (Fig 7a): the mean slope over 8–13 cm² below this fraction of that over 1–8 cm².
+pub const FLATTENS: f64 = 0.5;
+
+/// One claim of the paper and what dhis measured.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Claim {
+    /// Stable identifier, `C1`, …
+    pub id: String,
+    /// The paper's figure (and section) the claim comes from.
+    pub figure: &'static str,
+    /// The claim, in the paper's sense.
+    pub statement: &'static str,
+    /// What dhis measured, with the numbers the verdict rests on.
+    pub measured: String,
+    /// Whether the measurement supports the claim.
+    pub holds: bool,
+}
+
+/// Four significant digits, the precision the verdicts are read at.
+fn num(v: f64) -> String {
+    if v == 0.0 {
+        return "0".into();
+    }
+    let digits = (3 - v.abs().log10().floor() as i32).max(0) as usize;
+    format!("{v:.digits$}")
+}
+
+fn spread(c: &Curve) -> f64 {
+    let (lo, hi) = c.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.1), b.max(p.1)));
+    hi - lo
+}
+
+/// Ends lower than it starts, with no step up beyond the tolerance.
+fn falls(c: &Curve) -> bool {
+    let tol = STEP_TOLERANCE * spread(c);
+    c.last().unwrap().1 < c[0].1 && c.windows(2).all(|w| w[1].1 - w[0].1 <= tol)
+}
+
+/// Ends higher than it starts, with no step down beyond the tolerance.
+fn rises(c: &Curve) -> bool {
+    let tol = STEP_TOLERANCE * spread(c);
+    c.last().unwrap().1 > c[0].1 && c.windows(2).all(|w| w[0].1 - w[1].1 <= tol)
+}
+
+/// "first → last unit (monotone | not monotone)".
+fn course(c: &Curve, unit: &str, monotone: bool) -> String {
+    let m = if monotone { "monotone" } else { "not monotone" };
+    format!("{} → {} {unit} ({m})", num(c[0].1), num(c.last().unwrap().1))
+}
+
+/// Linear interpolation inside the sweep.
+fn at(c: &Curve, x: f64) -> f64 {
+    let i = c.partition_point(|p| p.0 < x).clamp(1, c.len() - 1);
+    let ((x0, y0), (x1, y1)) = (c[i - 1], c[i]);
+    y0 + (y1 - y0) * (x - x0) / (x1 - x0)
+}
+
+const HYDRAULIC: [&str; 2] = ["S-II", "S-III"];
+
+/// The dotted name of a Table 3 parameter from its symbol.
+fn param_named(symbol: &str) -> &'static str {
+    TABLE3_LABELS.iter().find(|p| p.symbol == symbol).map(|p| p.name).unwrap_or_else(|| panic!("no parameter {symbol}"))
+}
+
+struct Checker<'a> {
+    r: &'a Results,
+    out: Vec<Claim>,
+}
+
+impl Checker<'_> {
+    fn push(&mut self, figure: &'static str, statement: &'static str, measured: String, holds: bool) {
+        let id = format!("C{}", self.out.len() + 1);
+        self.out.push(Claim { id, figure, statement, measured, holds });
+    }
+
+    /// A monotone trend of `metric` over one sweep for both hydraulic suspensions.
+    fn trend(
+        &mut self,
+        figure: &'static str,
+        statement: &'static str,
+        (study, axis, mode, metric, unit): (&str, &str, Option<&str>, &str, &str),
+        want_rise: bool,
+        only: &[&str],
+    ) -> Result<(), ReportError> {
+        let mut parts = Vec::new();
+        let mut holds = true;
+        for s in only {
+            let c = self.r.curve(study, axis, s, mode, metric)?;
+            let ok = if want_rise { rises(&c) } else { falls(&c) };
+            holds &= ok;
+            parts.push(format!("{s} {}", course(&c, unit, ok)));
+        }
+        self.push(figure, statement, parts.join("; "), holds);
+        Ok(())
+    }
+
+    /// σ_aw over one ride sweep has its minimum strictly inside the swept range.
+    fn interior_minimum(
+        &mut self,
+        figure: &'static str,
+        statement: &'static str,
+        (study, axis, mode): (&str, &str, &str),
+        only: &[&str],
+    ) -> Result<(), ReportError> {
+        let label = TABLE3_LABELS.iter().find(|p| p.name == axis).expect("a Table 3 parameter");
+        let mut parts = Vec::new();
+        let mut holds = true;
+        for s in only {
+            let c = self.r.curve(study, axis, s, Some(mode), "sigma_aw_m_s2")?;
+            let i = (0..c.len()).min_by(|&a, &b| c[a].1.total_cmp(&c[b].1)).expect("a non-empty curve");
+            let interior = i > 0 && i + 1 < c.len();
+            holds &= interior;
+            parts.push(format!(
+                "{s}: minimum {} m/s² at {} = {} {} ({})",
+                num(c[i].1),
+                label.symbol,
+                num(c[i].0 * label.scale),
+                label.unit,
+                if interior { "interior" } else { "at an end of the sweep" }
+            ));
+        }
+        self.push(figure, statement, parts.join("; "), holds);
+        Ok(())
+    }
+
+    /// Which Table 3 parameter has the largest (or smallest) g, per suspension (and mode).
+    fn extreme_g(
+        &self,
+        study: &str,
+        suspension: &str,
+        mode: Option<&str>,
+        metric: &str,
+        largest: bool,
+    ) -> Result<(&'static str, f64, Vec<f64>), ReportError> {
+        let gs: Vec<f64> = TABLE3_LABELS
+            .iter()
+            .map(|p| self.r.g(study, suspension, mode, metric, p.name))
+            .collect::<Result<_, _>>()?;
+        let pick = (0..gs.len())
+            .reduce(|a, b| if (largest && gs[b] > gs[a]) || (!largest && gs[b] < gs[a]) { b } else { a })
+            .expect("four parameters");
+        Ok((TABLE3_LABELS[pick].symbol, gs[pick], gs))
+    }
+
+    /// "`want` has the largest/smallest g(metric) of the four" for each listed (metric, mode)
+    /// and hydraulic suspension.
+    fn ranks(
+        &mut self,
+        figure: &'static str,
+        statement: &'static str,
+        study: &str,
+        cases: &[(&str, Option<&str>, &str)],
+        want: &str,
+        largest: bool,
+    ) -> Result<(), ReportError> {
+        let mut parts = Vec::new();
+        let mut holds = true;
+        for &(metric, mode, symbol) in cases {
+            for s in HYDRAULIC {
+                let (who, g, _) = self.extreme_g(study, s, mode, metric, largest)?;
+                holds &= who == want;
+                let g_want = self.r.g(study, s, mode, metric, param_named(want))?;
+                let word = if largest { "largest" } else { "smallest" };
+                if who == want {
+                    parts.push(format!("{symbol} {s}: {who} {word} (g = {})", num(g)));
+                } else {
+                    parts.push(format!("{symbol} {s}: {who} {word} (g = {}; {want} g = {})", num(g), num(g_want)));
+                }
+            }
+        }
+        self.push(figure, statement, parts.join("; "), holds);
+        Ok(())
+    }
+}
+
+/// Evaluates every claim against the results.
+pub fn check_claims(r: &Results) -> Result<Vec<Claim>, ReportError> {
+    let mut k = Checker { r, out: Vec::new() };
+    let [p0, daf, laf, rg] = TABLE3_LABELS.map(|p| p.name);
+
+    // Section 4.1, Figure 5: the three suspensions at the defaults.
+    let phi: Vec<f64> = ["S-I", "S-II", "S-III"]
+        .iter()
+        .map(|s| r.baseline("fig05", s, "roll_amplitude_deg"))
+        .collect::<Result<_, _>>()?;
+    k.push(
+        "Fig 5a, §4.1",
+        "At the defaults the roll amplitude orders S-I > S-III > S-II (DHIS stiffens roll less than HIS)",
+        format!("φ_a: S-I {} deg, S-III {} deg, S-II {} deg", num(phi[0]), num(phi[2]), num(phi[1])),
+        phi[0] > phi[2] && phi[2] > phi[1],
+    );
+    let f: Vec<f64> = ["S-I", "S-II", "S-III"]
+        .iter()
+        .map(|s| r.baseline("fig05", s, "ftz1_amplitude_n"))
+        .collect::<Result<_, _>>()?;
+    k.push(
+        "Fig 5b, §4.1",
+        "Both hydraulic systems reduce the left-front tyre-force amplitude F_tz1a below S-I",
+        format!("F_tz1a: S-I {} N, S-II {} N, S-III {} N", num(f[0]), num(f[1]), num(f[2])),
+        f[1] < f[0] && f[2] < f[0],
+    );
+
+    // Section 4.1.1–4.1.4, Figures 6–9.
+    k.trend(
+        "Fig 6a, §4.1.1",
+        "φ_a falls as p0 rises",
+        ("fig06", p0, None, "roll_amplitude_deg", "deg"),
+        false,
+        &HYDRAULIC,
+    )?;
+    let mut parts = Vec::new();
+    let mut holds = true;
+    for (metric, symbol, unit) in [("roll_amplitude_deg", "φ_a", "deg"), ("ftz1_amplitude_n", "F_tz1a", "N")] {
+        let (c2, c3) = (r.curve("fig06", p0, "S-II", None, metric)?, r.curve("fig06", p0, "S-III", None, metric)?);
+        let above = c2.iter().zip(&c3).filter(|(a, b)| b.1 > a.1).count();
+        holds &= above == c2.len();
+        let least = c2.iter().zip(&c3).map(|(a, b)| b.1 - a.1).fold(f64::INFINITY, f64::min);
+        parts.push(format!(
+            "{symbol}: S-III above S-II at {above} of {} p0 points (least margin {} {unit})",
+            c2.len(),
+            num(least)
+        ));
+    }
+    k.push("Fig 6, §4.1.1", "DHIS gives larger φ_a and F_tz1a than HIS at every p0", parts.join("; "), holds);
+    k.trend(
+        "Fig 7a, §4.1.2",
+        "φ_a falls as ΔA_f rises",
+        ("fig07", daf, None, "roll_amplitude_deg", "deg"),
+        false,
+        &HYDRAULIC,
+    )?;
+    let mut parts = Vec::new();
+    let mut holds = true;
+    for s in HYDRAULIC {
+        let c = r.curve("fig07", daf, s, None, "roll_amplitude_deg")?;
+        let early = (at(&c, 8.0) - at(&c, 1.0)).abs() / 7.0;
+        let late = (at(&c, 13.0) - at(&c, 8.0)).abs() / 5.0;
+        holds &= late < FLATTENS * early;
+        parts.push(format!(
+            "{s}: mean |slope| {} deg/cm² over 8–13 vs {} over 1–8 (ratio {})",
+            num(late),
+            num(early),
+            num(late / early)
+        ));
+    }
+    k.push(
+        "Fig 7a, §4.1.2",
+        "The fall of φ_a with ΔA_f flattens between 8 and 13 cm² (mean slope there under half of that over 1–8 cm²)",
+        parts.join("; "),
+        holds,
+    );
+    k.trend(
+        "Fig 7b, §4.1.2",
+        "F_tz1a rises with ΔA_f",
+        ("fig07", daf, None, "ftz1_amplitude_n", "N"),
+        true,
+        &HYDRAULIC,
+    )?;
+    k.trend(
+        "Fig 8a, §4.1.3",
+        "φ_a falls as λ_Af rises",
+        ("fig08", laf, None, "roll_amplitude_deg", "deg"),
+        false,
+        &HYDRAULIC,
+    )?;
+    k.trend(
+        "Fig 8b, §4.1.3",
+        "F_tz1a rises with λ_Af",
+        ("fig08", laf, None, "ftz1_amplitude_n", "N"),
+        true,
+        &HYDRAULIC,
+    )?;
+    k.ranks(
+        "Figs 9–10, §4.1.4",
+        "R_g1/R_g2 barely affects handling: it has the smallest g(x) of the four parameters for φ_a and F_tz1a",
+        "fig10",
+        &[("roll_amplitude_deg", None, "φ_a"), ("ftz1_amplitude_n", None, "F_tz1a")],
+        "R_g1/R_g2",
+        false,
+    )?;
+    k.ranks(
+        "Fig 10, §4.1; §5 (3)",
+        "ΔA_f has the largest g(x) of the four parameters for handling (φ_a and F_tz1a)",
+        "fig10",
+        &[("roll_amplitude_deg", None, "φ_a"), ("ftz1_amplitude_n", None, "F_tz1a")],
+        "ΔA_f",
+        true,
+    )?;
+
+    // Section 4.2, Figures 11–13 (road class C, 50 km/h).
+    let ride = |study, axis, mode| (study, axis, Some(mode), "sigma_aw_m_s2", "m/s²");
+    let mut parts = Vec::new();
+    let mut holds = true;
+    let mut rel = [0.0; 2];
+    for (j, s) in HYDRAULIC.into_iter().enumerate() {
+        let c = r.curve("fig11", p0, s, Some("bounce"), "sigma_aw_m_s2")?;
+        rel[j] = (c.last().unwrap().1 - c[0].1) / c[0].1;
+        let ok = rises(&c) && rel[j] < SLIGHT;
+        holds &= ok;
+        parts.push(format!("{s} {} (+{} %)", course(&c, "m/s²", rises(&c)), num(100.0 * rel[j])));
+    }
+    k.push(
+        "Fig 11a, §4.2.1",
+        "Pure bounce: σ_aw rises slightly with p0 (monotone, by less than 5 % over 0–4 MPa)",
+        parts.join("; "),
+        holds,
+    );
+    let mut parts = Vec::new();
+    let mut holds = true;
+    for (j, s) in HYDRAULIC.into_iter().enumerate() {
+        let c = r.curve("fig11", daf, s, Some("bounce"), "sigma_aw_m_s2")?;
+        let d = (c.last().unwrap().1 - c[0].1) / c[0].1;
+        let ok = rises(&c) && d > rel[j];
+        holds &= ok;
+        parts.push(format!(
+            "{s} {} (+{} % vs +{} % over p0)",
+            course(&c, "m/s²", rises(&c)),
+            num(100.0 * d),
+            num(100.0 * rel[j])
+        ));
+    }
+    k.push(
+        "Fig 11d, §4.2.2",
+        "Pure bounce: σ_aw rises clearly with ΔA_f (monotone, by more than over the p0 sweep)",
+        parts.join("; "),
+        holds,
+    );
+    k.trend(
+        "Fig 11b, §4.2.1",
+        "Pure roll: σ_aw rises with p0 for S-II and S-III",
+        ride("fig11", p0, "roll"),
+        true,
+        &HYDRAULIC,
+    )?;
+    let (c2, c3) = (
+        r.curve("fig11", p0, "S-II", Some("roll"), "sigma_aw_m_s2")?,
+        r.curve("fig11", p0, "S-III", Some("roll"), "sigma_aw_m_s2")?,
+    );
+    let below = c2.iter().zip(&c3).filter(|(a, b)| b.1 < a.1).count();
+    let worst = c2
+        .iter()
+        .zip(&c3)
+        .map(|(a, b)| (b.1 - a.1, a.0))
+        .fold((f64::NEG_INFINITY, 0.0), |m, v| if v.0 > m.0 { v } else { m });
+    k.push(
+        "Fig 11b, §4.2.1",
+        "Pure roll: S-III (DHIS) stays below S-II (HIS) over the p0 sweep",
+        format!(
+            "S-III below S-II at {below} of {} p0 points; closest approach S-III − S-II = {} m/s² at p0 = {} MPa",
+            c2.len(),
+            num(worst.0),
+            num(worst.1)
+        ),
+        below == c2.len(),
+    );
+    let mut parts = Vec::new();
+    let mut holds = true;
+    for s in HYDRAULIC {
+        let c = r.curve("fig11", p0, s, Some("pitch"), "sigma_aw_m_s2")?;
+        let rel = spread(&c) / c[0].1;
+        holds &= rel < NEGLIGIBLE;
+        parts.push(format!("{s}: spread {} % of σ_aw at p0 = 0", num(100.0 * rel)));
+    }
+    k.push(
+        "Fig 11c, §4.2.1",
+        "Pure pitch: p0 has a negligible effect on σ_aw (spread under 2 %)",
+        parts.join("; "),
+        holds,
+    );
+    k.interior_minimum(
+        "Fig 11f, §4.2.2",
+        "Pure pitch: σ_aw against ΔA_f has an interior minimum",
+        ("fig11", daf, "pitch"),
+        &HYDRAULIC,
+    )?;
+    k.trend(
+        "Fig 12e, §4.2.4",
+        "Pure roll: σ_aw of S-II falls as R_g1/R_g2 rises",
+        ride("fig12", rg, "roll"),
+        false,
+        &["S-II"],
+    )?;
+    k.interior_minimum(
+        "Fig 12e, §4.2.4",
+        "Pure roll: σ_aw of S-III has an optimal (interior minimum) R_g1/R_g2",
+        ("fig12", rg, "roll"),
+        &["S-III"],
+    )?;
+    k.ranks(
+        "Fig 13b, §4.2; §5 (3)",
+        "Pure roll: ΔA_f has the largest g(σ_aw) of the four parameters",
+        "fig13",
+        &[("sigma_aw_m_s2", Some("roll"), "σ_aw")],
+        "ΔA_f",
+        true,
+    )?;
+    let mut narrower = 0;
+    let mut total = 0;
+    let mut exceptions = Vec::new();
+    for mode in MODES {
+        for p in TABLE3_LABELS {
+            let (g2, g3) = (
+                r.g("fig13", "S-II", Some(mode), "sigma_aw_m_s2", p.name)?,
+                r.g("fig13", "S-III", Some(mode), "sigma_aw_m_s2", p.name)?,
+            );
+            total += 1;
+            if g3 < g2 {
+                narrower += 1;
+            } else {
+                exceptions.push(format!("{mode}/{}: S-III {} vs S-II {}", p.symbol, num(g3), num(g2)));
+            }
+        }
+    }
+    let mut measured = format!("S-III narrower in {narrower} of {total} (mode, parameter) pairs");
+    if !exceptions.is_empty() {
+        measured += &format!("; not in {}", exceptions.join(", "));
+    }
+    k.push(
+        "Fig 13, §4.2",
+        "The g(x) spread of σ_aw is narrower for S-III (DHIS) than for S-II (HIS), in every mode and for every parameter",
+        measured,
+        narrower == total,
+    );
+    Ok(k.out)
+}
+
+fn escape(s: &str) -> String {
+    s.replace('|', "\\|")
+}
+
+/// The claims as a Markdown table: claim, figure, what dhis measured, verdict.
+pub fn claims_markdown(claims: &[Claim]) -> String {
+    let mut s = String::from("| # | claim (the paper's) | from | measured (dhis) | verdict |\n|---|---|---|---|---|\n");
+    for c in claims {
+        let verdict = if c.holds { "holds" } else { "**does not hold**" };
+        s += &format!("| {} | {} | {} | {} | {verdict} |\n", c.id, escape(c.statement), c.figure, escape(&c.measured));
+    }
+    let held = claims.iter().filter(|c| c.holds).count();
+    s += &format!("\n{held} of {} claims hold.\n", claims.len());
+    s
+}
+
+/// Reads a table written by [`claims_markdown`] back into (id, holds) pairs, in order; lines
+/// that are not claim rows are ignored.
+pub fn parse_claims_markdown(text: &str) -> Vec<(String, bool)> {
+    text.lines()
+        .filter_map(|line| {
+            let cells = split_row(line)?;
+            let id = cells.first()?.trim();
+            if !(id.starts_with('C') && id[1..].chars().all(|c| c.is_ascii_digit()) && id.len() > 1) || cells.len() != 5
+            {
+                return None;
+            }
+            let verdict = cells[4].trim().trim_matches('*');
+            Some((id.to_string(), verdict == "holds"))
+        })
+        .collect()
+}
+
+/// The cells of a Markdown table row, honouring `\|` escapes.
+fn split_row(line: &str) -> Option<Vec<String>> {
+    let inner = line.trim().strip_prefix('|')?.strip_suffix('|')?;
+    let mut cells = vec![String::new()];
+    let mut chars = inner.chars().peekable();
+    while let Some(c) = chars.next() {
+        match c {
+            '\\' if chars.peek() == Some(&'|') => {
+                cells.last_mut().expect("one cell").push('|');
+                chars.next();
+            }
+            '|' => cells.push(String::new()),
+            _ => cells.last_mut().expect("one cell").push(c),
+        }
+    }
+    Some(cells)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn trends_tolerate_noise_below_the_step_tolerance_only() {
+        let falling: Curve = (0..10).map(|i| (i as f64, 10.0 - i as f64)).collect();
+        assert!(falls(&falling) && !rises(&falling));
+        let mut noisy = falling.clone();
+        noisy[5].1 += 1.0 + 0.004 * 9.0; // a step up of 0.4 % of the spread after the fall of 1
+        assert!(falls(&noisy));
+        noisy[5].1 += 0.02 * 9.0;
+        assert!(!falls(&noisy));
+    }
+
+    #[test]
+    fn interpolation_is_exact_on_a_line() {
+        let c: Curve = (0..5).map(|i| (i as f64 * 3.0, 2.0 * i as f64 * 3.0 + 1.0)).collect();
+        assert!((at(&c, 8.0) - 17.0).abs() < 1e-12);
+        assert!((at(&c, 0.0) - 1.0).abs() < 1e-12);
+        assert!((at(&c, 12.0) - 25.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn four_significant_digits() {
+        assert_eq!(num(1.494_93), "1.495");
+        assert_eq!(num(648.83), "648.8");
+        assert_eq!(num(0.004_123_4), "0.004123");
+        assert_eq!(num(12_345.6), "12346");
+    }
+
+    #[test]
+    fn the_markdown_table_reads_back_including_escaped_pipes() {
+        let claims = vec![
+            Claim {
+                id: "C1".into(),
+                figure: "Fig 5a",
+                statement: "a |claim|",
+                measured: "g = |x|".into(),
+                holds: true,
+            },
+            Claim { id: "C2".into(), figure: "Fig 10", statement: "b", measured: "2".into(), holds: false },
+        ];
+        let md = claims_markdown(&claims);
+        assert_eq!(parse_claims_markdown(&md), vec![("C1".to_string(), true), ("C2".to_string(), false)]);
+        assert!(md.contains("1 of 2 claims hold."));
+        assert_eq!(split_row("| C1 | a \\|claim\\| | x | y | holds |").unwrap()[1], " a |claim| ");
+    }
+}

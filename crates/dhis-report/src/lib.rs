@@ -1,0 +1,76 @@
+//! dhis-report: what a person reads, drawn from the folders `dhis reproduce` writes — the
+//! counterparts of the paper's Figures 5–13 (plotters, SVG and PNG), a Markdown report and the
+//! same as one self-contained HTML page, and the paper's qualitative claims as executable
+//! checks. It reads result files and writes report files; it never runs the model, so a report
+//! always describes exactly the data beside it.
+
+pub mod claims;
+pub mod figures;
+pub mod frame;
+pub mod labels;
+pub mod report;
+pub mod results;
+
+use std::path::PathBuf;
+
+use thiserror::Error;
+
+pub use claims::{Claim, check_claims, claims_markdown, parse_claims_markdown};
+pub use figures::{Figure, Format, paper_figures};
+pub use report::{ReportFiles, write_report};
+pub use results::Results;
+
+/// Why a report or a claim check could not be made.
+#[derive(Debug, Error)]
+pub enum ReportError {
+    /// File-system failure on `path`.
+    #[error("{path}: {source}")]
+    Io {
+        /// File concerned.
+        path: PathBuf,
+        /// Cause.
+        source: std::io::Error,
+    },
+    /// A result file that is not readable Parquet.
+    #[error("{path}: not a readable Parquet file: {message}")]
+    Parquet {
+        /// File concerned.
+        path: PathBuf,
+        /// The reader's explanation.
+        message: String,
+    },
+    /// A result folder written by another tool or another version of dhis.
+    #[error("{path}: column `{column}` ({expected}) is missing")]
+    Column {
+        /// File concerned.
+        path: PathBuf,
+        /// Column looked for.
+        column: String,
+        /// Arrow type it should have.
+        expected: &'static str,
+    },
+    /// A paper study whose results are not in the folder.
+    #[error("{path}: not found; `dhis reproduce --out {dir}` writes it")]
+    MissingStudy {
+        /// The file looked for.
+        path: PathBuf,
+        /// The results folder.
+        dir: PathBuf,
+    },
+    /// A study folder without the rows a figure or claim needs.
+    #[error("{path}: no usable rows for {what}")]
+    NoData {
+        /// File concerned.
+        path: PathBuf,
+        /// What was looked for.
+        what: String,
+    },
+    /// plotters could not draw or save a figure.
+    #[error("drawing {path}: {message}")]
+    Draw {
+        /// Figure file concerned.
+        path: PathBuf,
+        /// The backend's explanation.
+        message: String,
+    },
+}
