@@ -1,0 +1,289 @@
+//! Sobol sensitivity indices from a Saltelli design, replicating `SALib.analyze.sobol.analyze`.
+
+use crate::bootstrap::{BootstrapSettings, IndexEstimate};
+use crate::error::{GsaError, invalid};
+use crate::rng::Xoshiro256StarStar;
+use crate::saltelli::rows_per_base;
+
+/// Second-order index of the factor pair `(j, k)`, `j < k` (0-based).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PairIndex {
+    /// First factor (0-based).
+    pub j: usize,
+    /// Second factor (0-based), `k > j`.
+    pub k: usize,
+    /// The estimate of S2_jk.
+    pub estimate: IndexEstimate,
+}
+
+/// First-order, total and (optionally) second-order Sobol indices of one model output.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SobolIndices {
+    /// Number of base samples the estimates use.
+    pub n_base: usize,
+    /// First-order indices S1, one per factor.
+    pub s1: Vec<IndexEstimate>,
+    /// Total-effect indices ST, one per factor.
+    pub st: Vec<IndexEstimate>,
+    /// Second-order indices for every pair `j < k`, ordered by `j` then `k`; empty unless
+    /// second order was requested.
+    pub s2: Vec<PairIndex>,
+}
+
+impl SobolIndices {
+    /// S2 of factors `j` and `k` (either order); `None` for `j == k`, out-of-range factors, or a
+    /// first-order-only analysis.
+    pub fn s2(&self, j: usize, k: usize) -> Option<&IndexEstimate> {
+        let (j, k) = if j < k { (j, k) } else { (k, j) };
+        self.s2.iter().find(|p| p.j == j && p.k == k).map(|p| &p.estimate)
+    }
+}
+
+/// Sobol indices of one output `y` of a Saltelli design (see [`crate::saltelli`]).
+///
+/// `y` is in SALib row order: blocks of `d + 2` rows (`2d + 2` with `second_order`) per base
+/// sample, `A, AB_1 … AB_d, [BA_1 … BA_d], B`. Blocks of failed base samples may be removed
+/// beforehand ([`crate::sobol_retain`]); any number `n ≥ 2` of whole blocks is accepted.
+///
+/// Replicates SALib 1.6 `sobol.analyze` point estimates:
+/// * `y` is first standardised over all its rows, `y ← (y − mean) / std` (ddof = 0);
+/// * V = population variance (ddof = 0) of the concatenation `[f(A); f(B)]`;
+/// * S1_j = mean(f(B) · (f(AB_j) − f(A))) / V (Saltelli et al. 2010, table 2 (b));
+/// * ST_j = mean((f(A) − f(AB_j))²) / 2 / V (Jansen 1999);
+/// * S2_jk = mean(f(BA_j) · f(AB_k) − f(A) · f(B)) / V − S1_j − S1_k (Saltelli 2002);
+/// * if V ≤ machine epsilon (possible inside a resample) the estimates are 0, as in SALib.
+///
+/// Intervals: `bootstrap.resamples` resamples of the base samples with replacement, one index
+/// draw per resample shared by all indices, without re-standardising; see [`IndexEstimate`].
+pub fn sobol_analyze(
+    y: &[f64],
+    d: usize,
+    second_order: bool,
+    bootstrap: &BootstrapSettings,
+) -> Result<SobolIndices, GsaError> {
+    if d == 0 {
+        return Err(invalid("d", d, "at least 1"));
+    }
+    let block = rows_per_base(d, second_order);
+    if !y.len().is_multiple_of(block) {
+        return Err(GsaError::NotAMultiple { what: "y", len: y.len(), block });
+    }
+    let n = y.len() / block;
+    if n < 2 {
+        return Err(GsaError::TooFewSamples { what: "base samples", available: n, required: 2 });
+    }
+    if let Some(index) = y.iter().position(|v| !v.is_finite()) {
+        return Err(GsaError::NonFinite { what: "y", index });
+    }
+    let z = bootstrap.z()?;
+
+    let len = y.len() as f64;
+    let mean = y.iter().sum::<f64>() / len;
+    let std = (y.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / len).sqrt();
+    if std == 0.0 {
+        return Err(GsaError::ConstantOutput);
+    }
+    let split = Split::new(y, d, second_order, |v| (v - mean) / std);
+
+    let pairs: Vec<(usize, usize)> =
+        if second_order { (0..d).flat_map(|j| (j + 1..d).map(move |k| (j, k))).collect() } else { Vec::new() };
+    let mut point = Estimates::new(d, pairs.len());
+    split.estimate(&pairs, &mut point);
+
+    let reps = bootstrap.resamples;
+    let mut s1_reps = vec![0.0; d * reps];
+    let mut st_reps = vec![0.0; d * reps];
+    let mut s2_reps = vec![0.0; pairs.len() * reps];
+    let mut rng = Xoshiro256StarStar::seed_from_u64(bootstrap.seed);
+    let mut picks = vec![0usize; n];
+    let mut resampled = split.clone();
+    let mut rep = Estimates::new(d, pairs.len());
+    for r in 0..reps {
+        for p in &mut picks {
+            *p = rng.index(n);
+        }
+        resampled.gather(&split, &picks);
+        resampled.estimate(&pairs, &mut rep);
+        for j in 0..d {
+            s1_reps[j * reps + r] = rep.s1[j];
+            st_reps[j * reps + r] = rep.st[j];
+        }
+        for (p, &v) in rep.s2.iter().enumerate() {
+            s2_reps[p * reps + r] = v;
+        }
+    }
+
+    let level = bootstrap.level;
+    let summarise = |values: &[f64], reps_all: &mut [f64]| -> Vec<IndexEstimate> {
+        values
+            .iter()
+            .zip(reps_all.chunks_exact_mut(reps))
+            .map(|(&v, samples)| IndexEstimate::from_bootstrap(v, samples, z, level))
+            .collect()
+    };
+    let s1 = summarise(&point.s1, &mut s1_reps);
+    let st = summarise(&point.st, &mut st_reps);
+    let s2 = summarise(&point.s2, &mut s2_reps)
+        .into_iter()
+        .zip(&pairs)
+        .map(|(estimate, &(j, k))| PairIndex { j, k, estimate })
+        .collect();
+    Ok(SobolIndices { n_base: n, s1, st, s2 })
+}
+
+/// Estimates of one (re)sample.
+struct Estimates {
+    s1: Vec<f64>,
+    st: Vec<f64>,
+    s2: Vec<f64>,
+}
+
+impl Estimates {
+    fn new(d: usize, pairs: usize) -> Self {
+        Self { s1: vec![0.0; d], st: vec![0.0; d], s2: vec![0.0; pairs] }
+    }
+}
+
+/// Outputs split by role: `ab[j * n + i]` is f(AB_j) of base sample `i`, likewise `ba`.
+#[derive(Clone)]
+struct Split {
+    n: usize,
+    a: Vec<f64>,
+    b: Vec<f64>,
+    ab: Vec<f64>,
+    ba: Vec<f64>,
+}
+
+impl Split {
+    fn new(y: &[f64], d: usize, second_order: bool, f: impl Fn(f64) -> f64) -> Self {
+        let block = rows_per_base(d, second_order);
+        let n = y.len() / block;
+        let col = |offset: usize| (0..n).map(|i| f(y[i * block + offset])).collect::<Vec<f64>>();
+        let ab = (0..d).flat_map(|j| col(1 + j)).collect();
+        let ba = if second_order { (0..d).flat_map(|j| col(1 + d + j)).collect() } else { Vec::new() };
+        Self { n, a: col(0), b: col(block - 1), ab, ba }
+    }
+
+    /// Fills `self` (same shape as `src`) with the base samples `picks` of `src`.
+    fn gather(&mut self, src: &Split, picks: &[usize]) {
+        let n = src.n;
+        let take = |dst: &mut [f64], from: &[f64]| {
+            for (dst_col, src_col) in dst.chunks_exact_mut(n).zip(from.chunks_exact(n)) {
+                for (o, &p) in dst_col.iter_mut().zip(picks) {
+                    *o = src_col[p];
+                }
+            }
+        };
+        take(&mut self.a, &src.a);
+        take(&mut self.b, &src.b);
+        take(&mut self.ab, &src.ab);
+        take(&mut self.ba, &src.ba);
+    }
+
+    fn estimate(&self, pairs: &[(usize, usize)], out: &mut Estimates) {
+        let n = self.n as f64;
+        let mean = (self.a.iter().sum::<f64>() + self.b.iter().sum::<f64>()) / (2.0 * n);
+        let var = self.a.iter().chain(&self.b).map(|v| (v - mean) * (v - mean)).sum::<f64>() / (2.0 * n);
+        // SALib returns 0 where the variance is at most machine epsilon.
+        if var <= f64::EPSILON {
+            out.s1.fill(0.0);
+            out.st.fill(0.0);
+            out.s2.fill(0.0);
+            return;
+        }
+        for (j, abj) in self.ab.chunks_exact(self.n).enumerate() {
+            let mut first = 0.0;
+            let mut total = 0.0;
+            for ((&a, &b), &x) in self.a.iter().zip(&self.b).zip(abj) {
+                first += b * (x - a);
+                total += (a - x) * (a - x);
+            }
+            out.s1[j] = first / n / var;
+            out.st[j] = 0.5 * (total / n) / var;
+        }
+        for (p, &(j, k)) in pairs.iter().enumerate() {
+            let baj = &self.ba[j * self.n..(j + 1) * self.n];
+            let abk = &self.ab[k * self.n..(k + 1) * self.n];
+            let mut sum = 0.0;
+            for (((&x, &w), &a), &b) in baj.iter().zip(abk).zip(&self.a).zip(&self.b) {
+                sum += x * w - a * b;
+            }
+            out.s2[p] = sum / n / var - out.s1[j] - out.s1[k];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::saltelli::saltelli;
+
+    fn linear(c: &[f64], x: &[f64]) -> f64 {
+        c.iter().zip(x).map(|(c, x)| c * x).sum()
+    }
+
+    #[test]
+    fn linear_model_matches_closed_form() {
+        // f = Σ c_i x_i with independent U(0, 1) inputs: V_i = c_i² / 12, no interactions, so
+        // S1_i = ST_i = c_i² / Σ c², S2 = 0.
+        let c = [1.0, -2.0, 0.5, 3.0];
+        let total: f64 = c.iter().map(|c| c * c).sum();
+        for second_order in [false, true] {
+            let design = saltelli(4096, c.len(), second_order).unwrap();
+            let y: Vec<f64> = design.points.iter_rows().map(|x| linear(&c, x)).collect();
+            let s = sobol_analyze(&y, c.len(), second_order, &BootstrapSettings::default()).unwrap();
+            assert_eq!(s.n_base, 4096);
+            for (i, ci) in c.iter().enumerate() {
+                let exact = ci * ci / total;
+                assert!((s.s1[i].value - exact).abs() < 5e-3, "S1_{i} = {:?}, exact {exact}", s.s1[i]);
+                assert!((s.st[i].value - exact).abs() < 5e-3, "ST_{i} = {:?}, exact {exact}", s.st[i]);
+                assert!(s.s1[i].low <= exact && exact <= s.s1[i].high, "{:?}", s.s1[i]);
+            }
+            if second_order {
+                assert_eq!(s.s2.len(), 6);
+                for p in &s.s2 {
+                    assert!(p.estimate.value.abs() < 1e-2, "{p:?}");
+                }
+                assert_eq!(s.s2(3, 1), Some(&s.s2[4].estimate));
+                assert_eq!((s.s2[4].j, s.s2[4].k), (1, 3));
+            } else {
+                assert!(s.s2.is_empty());
+            }
+        }
+    }
+
+    #[test]
+    fn is_invariant_to_affine_output_changes_and_deterministic() {
+        let design = saltelli(256, 3, true).unwrap();
+        let y: Vec<f64> = design.points.iter_rows().map(|x| x[0] * x[1] + x[2].sin()).collect();
+        let shifted: Vec<f64> = y.iter().map(|v| 3.0 * v + 100.0).collect();
+        let settings = BootstrapSettings { resamples: 200, level: 0.9, seed: 11 };
+        let a = sobol_analyze(&y, 3, true, &settings).unwrap();
+        let b = sobol_analyze(&shifted, 3, true, &settings).unwrap();
+        for (x, w) in a.s1.iter().chain(&a.st).zip(b.s1.iter().chain(&b.st)) {
+            assert!((x.value - w.value).abs() < 1e-12 && (x.conf - w.conf).abs() < 1e-12);
+        }
+        assert_eq!(a, sobol_analyze(&y, 3, true, &settings).unwrap());
+        let other_seed = sobol_analyze(&y, 3, true, &BootstrapSettings { seed: 12, ..settings }).unwrap();
+        assert_eq!(other_seed.s1[0].value, a.s1[0].value);
+        assert_ne!(other_seed.s1[0].conf, a.s1[0].conf);
+    }
+
+    #[test]
+    fn rejects_malformed_outputs() {
+        let bs = BootstrapSettings::default();
+        assert_eq!(
+            sobol_analyze(&[1.0; 11], 2, false, &bs),
+            Err(GsaError::NotAMultiple { what: "y", len: 11, block: 4 })
+        );
+        assert_eq!(
+            sobol_analyze(&[1.0; 4], 2, false, &bs),
+            Err(GsaError::TooFewSamples { what: "base samples", available: 1, required: 2 })
+        );
+        assert_eq!(sobol_analyze(&[2.5; 8], 2, false, &bs), Err(GsaError::ConstantOutput));
+        let mut y = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0];
+        y[5] = f64::NAN;
+        assert_eq!(sobol_analyze(&y, 2, false, &bs), Err(GsaError::NonFinite { what: "y", index: 5 }));
+        assert!(matches!(sobol_analyze(&[], 0, false, &bs), Err(GsaError::InvalidArgument { name: "d", .. })));
+    }
+}
