@@ -6,6 +6,7 @@
 
 mod cli;
 mod common;
+mod gsa;
 mod model;
 mod report;
 mod ride;

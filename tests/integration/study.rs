@@ -53,8 +53,8 @@ fn parsing_errors_name_file_line_column_and_the_fix() {
             "s.toml:6:8: hydraulics.p0_mpa = -1 is outside its valid range [0, inf) (MPa)",
         ),
         (
-            format!("{HEAD}[design]\nkind = \"lhs\"\n"),
-            "s.toml:4:8: unknown design kind `lhs`; valid: baseline, oat, grid, points",
+            format!("{HEAD}[design]\nkind = \"fractional\"\n"),
+            "s.toml:4:8: unknown design kind `fractional`; valid: baseline, oat, grid, points, lhs, sobol, morris",
         ),
         (
             "name = \"t\"\nanalyses = [\"handling\", \"crash\"]\n[design]\nkind = \"baseline\"\n".to_string(),

@@ -49,6 +49,11 @@ pub enum Command {
     /// Join the part files of sharded runs (`dhis run --shard K/N`) into the files an
     /// unsharded run writes.
     Merge(MergeArgs),
+    /// Recompute sensitivity.parquet and sensitivity.md of a study folder from its runs.parquet,
+    /// without running the model: g(x) for oat designs, Sobol S1/ST(/S2) for sobol designs,
+    /// Morris μ/μ*/σ for morris designs (for example after `dhis merge`). The estimation
+    /// settings are those recorded in runs.parquet.
+    Analyze(AnalyzeArgs),
     /// Draw the paper's Figures 5–13 from a `dhis reproduce` folder and write report.md and a
     /// self-contained report.html beside them (g(x) tables, parameter ranking, claims table).
     Report(ReportArgs),
@@ -71,6 +76,13 @@ pub enum FormatArg {
     Png,
     /// Both.
     Both,
+}
+
+#[derive(Args)]
+pub struct AnalyzeArgs {
+    /// A study folder holding runs.parquet (written by `dhis run` or `dhis merge`).
+    #[arg(value_name = "DIR")]
+    pub dir: PathBuf,
 }
 
 #[derive(Args)]

@@ -28,6 +28,7 @@ fn main() -> ExitCode {
             args::reproduce_config(a).map_err(Failure::Usage).and_then(|c| study::reproduce(&c).map_err(Failure::Run))
         }
         args::Command::Merge(a) => study::merge(&a.dirs, a.out.as_deref()).map_err(Failure::Run),
+        args::Command::Analyze(a) => study::analyze(&a.dir).map_err(Failure::Run),
         args::Command::Report(a) => {
             args::report_config(a).map_err(Failure::Usage).and_then(|c| report::report(&c).map_err(Failure::Run))
         }

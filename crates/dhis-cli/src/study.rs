@@ -87,6 +87,23 @@ fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
     b.build().map_err(|e| anyhow!("starting the thread pool: {e}"))
 }
 
+pub fn analyze(dir: &Path) -> Result<()> {
+    if !dir.join("runs.parquet").is_file() {
+        return Err(anyhow!("{}: no runs.parquet; `dhis run` or `dhis merge` writes it", dir.display()));
+    }
+    match dhis_study::analyze(dir)? {
+        dhis_study::Analyzed::Oat => println!("g(x) recomputed -> {}", dir.join("sensitivity.parquet").display()),
+        dhis_study::Analyzed::Gsa(s) => println!(
+            "indices of {} outputs recomputed ({} constant, skipped; {} base samples or trajectories dropped) -> {}",
+            s.analysed,
+            s.constant,
+            s.dropped,
+            dir.join("sensitivity.parquet").display()
+        ),
+    }
+    Ok(())
+}
+
 fn report(name: &str, out: &Path, s: &Summary, shard: Option<(usize, usize)>) {
     let rows = s.ok + s.warning + s.failed;
     let what = match shard {

@@ -2,6 +2,7 @@
 //! the parallel runner with its Parquet output, resume and shards, and the sensitivity
 //! summaries.
 
+pub mod gsa;
 pub mod progress;
 pub mod psd;
 pub mod runner;
@@ -12,7 +13,7 @@ pub mod timeseries;
 
 pub use progress::{Progress, Silent};
 pub use psd::psd_table;
-pub use runner::{Manifest, RunError, RunOptions, Summary, assemble, read_manifest, run_study};
+pub use runner::{Analyzed, Manifest, RunError, RunOptions, Summary, analyze, assemble, read_manifest, run_study};
 pub use study::{Analysis, Design, Study, StudyError, StudySource};
 
 /// The paper's studies, built in so `dhis reproduce` needs no files: (name, TOML text).

@@ -7,6 +7,7 @@
 //! that is stopped (Ctrl-C, `kill -9`) leaves its finished parts behind; `resume` computes only
 //! the missing ones, and `shard` computes a deterministic 1/N of them for `merge` to join.
 
+use std::collections::BTreeMap;
 use std::fs::{self, File};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -20,7 +21,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::progress::Progress;
 use crate::sensitivity;
-use crate::study::{Analysis, Study};
+use crate::study::{Analysis, PointRole, Study};
 use crate::table::{Table, TableError, partial_path, write_parquet, writer_properties};
 use crate::{DHIS_VERSION, MODEL_SPEC_SECTIONS, timeseries_table};
 
@@ -36,6 +37,10 @@ pub enum RunError {
     /// The output folder holds parts of another study.
     #[error("{0}")]
     Mismatch(String),
+    /// Sobol or Morris indices could not be computed (failed runs under `failed = "fail"`, a
+    /// damaged runs.parquet).
+    #[error("{0}")]
+    Analysis(String),
     /// Stopped on request (Ctrl-C or the test hook) with `done` of `total` chunks on disk.
     #[error("interrupted after {done} of {total} chunks; rerun with --resume to finish")]
     Interrupted {
@@ -103,6 +108,7 @@ struct Row {
     analysis: Analysis,
     mode: Option<Mode>,
     axis: Option<&'static str>,
+    role: PointRole,
     values: Vec<f64>,
     handling: Option<HandlingMetrics>,
     ride: Option<RideSigma>,
@@ -234,6 +240,51 @@ fn count_statuses(path: &Path, summary: &mut Summary) -> Result<(), TableError> 
     Ok(())
 }
 
+/// What `dhis analyze` recomputed.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Analyzed {
+    /// g(x) of a one-at-a-time study.
+    Oat,
+    /// Sobol or Morris indices.
+    Gsa(crate::gsa::GsaSummary),
+}
+
+/// Recomputes `sensitivity.parquet` and `sensitivity.md` in `dir` from its `runs.parquet`
+/// alone (after a merge, or with other estimation settings), without running the model.
+pub fn analyze(dir: &Path) -> Result<Analyzed, RunError> {
+    let runs = dir.join("runs.parquet");
+    let file = File::open(&runs).map_err(|source| TableError::Io { path: runs.clone(), source })?;
+    let reader = ParquetRecordBatchReaderBuilder::try_new(file)
+        .map_err(|source| TableError::Parquet { path: runs.clone(), source })?;
+    let meta: BTreeMap<String, String> = reader
+        .metadata()
+        .file_metadata()
+        .key_value_metadata()
+        .into_iter()
+        .flatten()
+        .filter_map(|kv| Some((kv.key.clone(), kv.value.clone()?)))
+        .collect();
+    let bad = |what: &str| RunError::Analysis(format!("{}: {what}", runs.display()));
+    if let Some(text) = meta.get("dhis.gsa") {
+        let spec: crate::gsa::GsaSpec =
+            serde_json::from_str(text).map_err(|e| bad(&format!("dhis.gsa metadata: {e}")))?;
+        return Ok(Analyzed::Gsa(crate::gsa::write(&spec, &runs, dir)?));
+    }
+    let study: serde_json::Value = meta
+        .get("dhis.study")
+        .ok_or_else(|| bad("no dhis.study metadata; not written by dhis run"))
+        .and_then(|t| serde_json::from_str(t).map_err(|e| bad(&format!("dhis.study metadata: {e}"))))?;
+    match sensitivity::OatSpec::from_json(&study) {
+        Some(spec) => {
+            sensitivity::write(&spec, &runs, dir)?;
+            Ok(Analyzed::Oat)
+        }
+        None => Err(bad(
+            "its design (baseline, grid, points or lhs) has no sensitivity analysis; oat, sobol and morris designs do",
+        )),
+    }
+}
+
 /// Reads the manifest of the parts under `dir`.
 pub fn read_manifest(dir: &Path) -> Result<Manifest, RunError> {
     let path = parts_dir(dir).join("manifest.json");
@@ -257,7 +308,8 @@ pub fn assemble(study: &Study, dirs: &[PathBuf], out: &Path) -> Result<Summary, 
         )));
     }
     let study_json = serde_json::to_string(study).expect("a study serialises");
-    let metadata = [
+    let gsa_spec = crate::gsa::GsaSpec::of(study);
+    let mut metadata = vec![
         ("dhis.version", DHIS_VERSION.to_string()),
         ("dhis.model_spec_sections", MODEL_SPEC_SECTIONS.to_string()),
         ("dhis.study", study_json),
@@ -266,6 +318,9 @@ pub fn assemble(study: &Study, dirs: &[PathBuf], out: &Path) -> Result<Summary, 
             "one row per design point, suspension, analysis and ride mode; see docs/results-schema.md".into(),
         ),
     ];
+    if let Some(spec) = &gsa_spec {
+        metadata.push(("dhis.gsa", serde_json::to_string(spec).expect("a spec serialises")));
+    }
     let runs: Vec<PathBuf> = (0..m.chunks).map(|c| find("runs", c).expect("checked above")).collect();
     concat_parquet(&runs, &out.join("runs.parquet"), &metadata)?;
     if study.timeseries {
@@ -274,7 +329,12 @@ pub fn assemble(study: &Study, dirs: &[PathBuf], out: &Path) -> Result<Summary, 
     }
     let mut summary = Summary { chunks: m.chunks, ..Summary::default() };
     count_statuses(&out.join("runs.parquet"), &mut summary)?;
-    sensitivity::write(study, &out.join("runs.parquet"), out)?;
+    if let Some(spec) = sensitivity::OatSpec::of(study) {
+        sensitivity::write(&spec, &out.join("runs.parquet"), out)?;
+    }
+    if let Some(spec) = &gsa_spec {
+        crate::gsa::write(spec, &out.join("runs.parquet"), out)?;
+    }
     Ok(summary)
 }
 
@@ -315,11 +375,20 @@ fn concat_parquet(parts: &[PathBuf], path: &Path, metadata: &[(&str, String)]) -
 /// Every row of design point `i`, plus its handling time series when the study keeps them.
 fn run_point(study: &Study, columns: &[&'static str], i: usize, grid: Option<&RideGrid>) -> (Vec<Row>, Vec<Series>) {
     let (axis, assignments) = study.design.point(i);
+    let role = study.design.role(i);
     let mut params = study.params.clone();
     for (name, value) in &assignments {
         params.set(name, *value).expect("design values were validated");
     }
-    let values: Vec<f64> = columns.iter().map(|c| params.get(c).expect("registry names")).collect();
+    // Assigned parameters are recorded as designed, not read back: ΔA_f and λ_Af are derived
+    // from the two areas, and the round trip would perturb them in the last bit (enough for a
+    // Morris step to seem to move two factors).
+    let values: Vec<f64> = columns
+        .iter()
+        .map(|c| {
+            assignments.iter().find(|(n, _)| n == c).map_or_else(|| params.get(c).expect("registry names"), |a| a.1)
+        })
+        .collect();
     let run = i as u64;
     let mut rows = Vec::new();
     let mut series = Vec::new();
@@ -329,6 +398,7 @@ fn run_point(study: &Study, columns: &[&'static str], i: usize, grid: Option<&Ri
         analysis,
         mode,
         axis,
+        role: role.clone(),
         values: values.clone(),
         handling: None,
         ride: None,
@@ -431,7 +501,39 @@ fn runs_table(columns: &[&'static str], rows: &[Row]) -> Table {
         .str("suspension", "S-I, S-II or S-III", rows.iter().map(|r| r.suspension.label()))
         .str("analysis", "handling or ride", rows.iter().map(|r| r.analysis.name()))
         .opt_str("mode", "ride excitation mode (null for handling)", rows.iter().map(|r| r.mode.map(Mode::name)))
-        .opt_str("axis", "the parameter this one-at-a-time point sweeps", rows.iter().map(|r| r.axis));
+        .opt_str("axis", "the parameter this one-at-a-time point sweeps", rows.iter().map(|r| r.axis))
+        .opt_u64(
+            "base",
+            "Sobol designs: base sample of this row (null otherwise)",
+            rows.iter().map(|r| match r.role {
+                PointRole::Sobol { base, .. } => Some(base),
+                _ => None,
+            }),
+        )
+        .opt_str(
+            "role",
+            "Sobol designs: A, B, AB_j or BA_j, j the 1-based factor (null otherwise)",
+            rows.iter().map(|r| match &r.role {
+                PointRole::Sobol { role, .. } => Some(role.as_str()),
+                _ => None,
+            }),
+        )
+        .opt_u64(
+            "trajectory",
+            "Morris designs: trajectory of this row (null otherwise)",
+            rows.iter().map(|r| match r.role {
+                PointRole::Morris { trajectory, .. } => Some(trajectory),
+                _ => None,
+            }),
+        )
+        .opt_u64(
+            "step",
+            "Morris designs: step within the trajectory, 0 = its start (null otherwise)",
+            rows.iter().map(|r| match r.role {
+                PointRole::Morris { step, .. } => Some(step),
+                _ => None,
+            }),
+        );
     for (k, name) in columns.iter().enumerate() {
         let spec = dhis_model::params::find_param(name).expect("registry names");
         t.f64(name, spec.unit, spec.description, rows.iter().map(|r| r.values[k]));

@@ -83,11 +83,46 @@ pub fn spreads(runs: &Path) -> Result<BTreeMap<Key, Spread>, TableError> {
     Ok(out)
 }
 
-/// Writes `sensitivity.parquet` and `sensitivity.md` beside `runs` for one-at-a-time studies.
-pub fn write(study: &Study, runs: &Path, out: &Path) -> Result<(), RunError> {
-    if !matches!(study.design, Design::Oat { .. }) {
-        return Ok(());
+/// What a one-at-a-time summary is titled with and which axes it has, in order.
+#[derive(Clone, Debug)]
+pub struct OatSpec {
+    /// Study name.
+    pub name: String,
+    /// Study description.
+    pub description: String,
+    /// Swept parameters, in design order.
+    pub axes: Vec<String>,
+}
+
+impl OatSpec {
+    /// The summary a study's design calls for, if it is one-at-a-time.
+    pub fn of(study: &Study) -> Option<Self> {
+        let Design::Oat { axes } = &study.design else { return None };
+        Some(Self {
+            name: study.name.clone(),
+            description: study.description.clone(),
+            axes: axes.iter().map(|a| a.name.to_string()).collect(),
+        })
     }
+
+    /// The same from the `dhis.study` JSON in the metadata of runs.parquet.
+    pub fn from_json(study: &serde_json::Value) -> Option<Self> {
+        let design = study.get("design")?;
+        if design.get("kind")?.as_str()? != "oat" {
+            return None;
+        }
+        let axes =
+            design.get("axes")?.as_array()?.iter().filter_map(|a| Some(a.get("name")?.as_str()?.to_string())).collect();
+        Some(Self {
+            name: study.get("name")?.as_str()?.to_string(),
+            description: study.get("description").and_then(|d| d.as_str()).unwrap_or_default().to_string(),
+            axes,
+        })
+    }
+}
+
+/// Writes `sensitivity.parquet` and `sensitivity.md` into `out` from a one-at-a-time `runs`.
+pub fn write(spec: &OatSpec, runs: &Path, out: &Path) -> Result<(), RunError> {
     let spreads = spreads(runs)?;
     // Rank parameters per (suspension, analysis, mode, metric), largest g first.
     let mut rank: BTreeMap<&Key, u64> = BTreeMap::new();
@@ -126,10 +161,10 @@ pub fn write(study: &Study, runs: &Path, out: &Path) -> Result<(), RunError> {
     let meta = [
         ("dhis.version", DHIS_VERSION.to_string()),
         ("dhis.model_spec_sections", MODEL_SPEC_SECTIONS.to_string()),
-        ("dhis.study_name", study.name.clone()),
+        ("dhis.study_name", spec.name.clone()),
     ];
     write_parquet(&out.join("sensitivity.parquet"), &t.into_batch()?, &meta)?;
-    let md = markdown(study, &spreads, &groups);
+    let md = markdown(spec, &spreads, &groups);
     let path = out.join("sensitivity.md");
     let tmp = crate::table::partial_path(&path);
     std::fs::write(&tmp, md)
@@ -138,10 +173,9 @@ pub fn write(study: &Study, runs: &Path, out: &Path) -> Result<(), RunError> {
     Ok(())
 }
 
-fn markdown(study: &Study, spreads: &BTreeMap<Key, Spread>, groups: &Groups<'_>) -> String {
-    let Design::Oat { axes } = &study.design else { unreachable!("only one-at-a-time designs have a summary") };
-    let params: Vec<&str> = axes.iter().map(|a| a.name).collect();
-    let mut md = format!("# Sensitivity of {}: g(x) = |x_max − x_min|\n\n{}\n\n", study.name, study.description);
+fn markdown(spec: &OatSpec, spreads: &BTreeMap<Key, Spread>, groups: &Groups<'_>) -> String {
+    let params: Vec<&str> = spec.axes.iter().map(String::as_str).collect();
+    let mut md = format!("# Sensitivity of {}: g(x) = |x_max − x_min|\n\n{}\n\n", spec.name, spec.description);
     let mut section = (String::new(), String::new());
     for ((analysis, mode, metric, susp), members) in groups {
         if section != (analysis.to_string(), mode.to_string()) {

@@ -5,6 +5,7 @@ use std::collections::BTreeMap;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
+use dhis_gsa::{Matrix, MorrisDesign, SaltelliDesign};
 use dhis_model::manoeuvre::MANOEUVRE_PARAMETERS;
 use dhis_model::params::{PARAMETERS, nearest};
 use dhis_model::{Integrator, Manoeuvre, Params, Suspension};
@@ -79,6 +80,78 @@ pub enum Design {
         /// One row of values per point.
         rows: Vec<Vec<f64>>,
     },
+    /// Latin hypercube of `n` points over the factors' ranges (seeded).
+    Lhs {
+        /// The sampled parameters.
+        factors: Vec<Factor>,
+        /// Number of points.
+        n: usize,
+        /// Seed of the stratum permutations and positions.
+        seed: u64,
+        /// The points on the unit cube, one row per run.
+        #[serde(skip)]
+        unit: Matrix,
+    },
+    /// Saltelli design for Sobol indices: `n` base samples of the Sobol sequence, rows in
+    /// SALib's order (A, AB_1…AB_d, [BA_1…BA_d,] B per base sample).
+    Sobol {
+        /// The sampled parameters, in the order of the AB_j roles.
+        factors: Vec<Factor>,
+        /// Base samples N.
+        n: usize,
+        /// Whether the BA_j rows (second-order indices) are run.
+        second_order: bool,
+        /// The unit-cube design and each row's role.
+        #[serde(skip)]
+        saltelli: SaltelliDesign,
+    },
+    /// Morris elementary effects: r trajectories of d + 1 points on a p-level grid.
+    Morris {
+        /// The sampled parameters.
+        factors: Vec<Factor>,
+        /// Trajectories r.
+        trajectories: usize,
+        /// Grid levels p (even).
+        levels: usize,
+        /// Seed of the base points and factor orders.
+        seed: u64,
+        /// The unit-cube design and each row's trajectory and step.
+        #[serde(skip)]
+        morris: MorrisDesign,
+    },
+}
+
+/// A parameter of a sampled design; the unit-cube coordinate u maps to from + (to − from)·u.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Factor {
+    /// Dotted parameter name.
+    pub name: &'static str,
+    /// Lower end of the range, in the parameter's unit.
+    pub from: f64,
+    /// Upper end of the range.
+    pub to: f64,
+}
+
+/// What one design point is within a Sobol or Morris design, recorded in runs.parquet so the
+/// indices can be recomputed (`dhis analyze`) or re-analysed elsewhere.
+#[derive(Clone, Debug, PartialEq)]
+pub enum PointRole {
+    /// No role (baseline, oat, grid, points, lhs).
+    None,
+    /// Base sample and matrix (`A`, `B`, `AB_j`, `BA_j`, j 1-based in factor order).
+    Sobol {
+        /// Base sample, 0-based.
+        base: u64,
+        /// Matrix the row comes from.
+        role: String,
+    },
+    /// Morris trajectory and step (0 = its start point).
+    Morris {
+        /// Trajectory, 0-based.
+        trajectory: u64,
+        /// Step within it.
+        step: u64,
+    },
 }
 
 impl Design {
@@ -89,6 +162,9 @@ impl Design {
             Design::Oat { axes } => axes.iter().map(|a| a.values.len()).sum(),
             Design::Grid { axes } => axes.iter().map(|a| a.values.len()).product(),
             Design::Points { rows, .. } => rows.len(),
+            Design::Lhs { n, .. } => *n,
+            Design::Sobol { saltelli, .. } => saltelli.rows.len(),
+            Design::Morris { morris, .. } => morris.rows.len(),
         }
     }
 
@@ -103,6 +179,24 @@ impl Design {
             Design::Baseline => Vec::new(),
             Design::Oat { axes } | Design::Grid { axes } => axes.iter().map(|a| a.name).collect(),
             Design::Points { columns, .. } => columns.clone(),
+            Design::Lhs { factors, .. } | Design::Sobol { factors, .. } | Design::Morris { factors, .. } => {
+                factors.iter().map(|f| f.name).collect()
+            }
+        }
+    }
+
+    /// The role of point `i` in a Sobol or Morris design.
+    pub fn role(&self, i: usize) -> PointRole {
+        match self {
+            Design::Sobol { saltelli, .. } => {
+                let r = saltelli.rows[i];
+                PointRole::Sobol { base: r.base as u64, role: r.role.to_string() }
+            }
+            Design::Morris { morris, .. } => {
+                let r = morris.rows[i];
+                PointRole::Morris { trajectory: r.trajectory as u64, step: r.step as u64 }
+            }
+            _ => PointRole::None,
         }
     }
 
@@ -131,8 +225,46 @@ impl Design {
                 (None, out)
             }
             Design::Points { columns, rows } => (None, columns.iter().copied().zip(rows[i].iter().copied()).collect()),
+            Design::Lhs { factors, unit, .. } => (None, scale(factors, unit.row(i))),
+            Design::Sobol { factors, saltelli, .. } => (None, scale(factors, saltelli.points.row(i))),
+            Design::Morris { factors, morris, .. } => (None, scale(factors, morris.points.row(i))),
         }
     }
+}
+
+/// Maps a unit-cube row to parameter assignments.
+fn scale(factors: &[Factor], u: &[f64]) -> Vec<(&'static str, f64)> {
+    factors.iter().zip(u).map(|(f, &u)| (f.name, f.from + (f.to - f.from) * u)).collect()
+}
+
+/// How Sobol and Morris indices are estimated (`[sensitivity]` of a study file).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SensitivitySettings {
+    /// Bootstrap resamples for the confidence intervals.
+    pub bootstrap: usize,
+    /// Confidence level of the intervals, in (0, 1).
+    pub confidence: f64,
+    /// Seed of the bootstrap resampling.
+    pub seed: u64,
+    /// What failed runs do to a Sobol or Morris analysis.
+    pub failed: FailedRuns,
+}
+
+impl Default for SensitivitySettings {
+    fn default() -> Self {
+        Self { bootstrap: 1000, confidence: 0.95, seed: 0, failed: FailedRuns::Fail }
+    }
+}
+
+/// Policy for failed runs in a Sobol or Morris design.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FailedRuns {
+    /// Refuse to compute indices (the study then fails with the count and the first run).
+    Fail,
+    /// Drop the base samples (Sobol) or trajectories (Morris) that hold a failed run, and
+    /// report how many.
+    Drop,
 }
 
 /// A validated study.
@@ -162,6 +294,8 @@ pub struct Study {
     pub ride: RideSettings,
     /// The design.
     pub design: Design,
+    /// Estimation settings of Sobol and Morris indices.
+    pub sensitivity: SensitivitySettings,
     /// The file the study was read from, kept so shards can be merged without it.
     #[serde(skip)]
     pub source: StudySource,
@@ -208,6 +342,24 @@ struct RawStudy {
     road: RawRoad,
     integrator: Option<Integrator>,
     design: RawDesign,
+    sensitivity: Option<RawSensitivity>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSensitivity {
+    bootstrap: Option<Spanned<usize>>,
+    confidence: Option<Spanned<f64>>,
+    seed: Option<u64>,
+    failed: Option<Spanned<String>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawFactor {
+    name: Spanned<String>,
+    from: f64,
+    to: f64,
 }
 
 #[derive(Default, Deserialize)]
@@ -235,6 +387,13 @@ struct RawDesign {
     #[serde(default)]
     rows: Vec<Spanned<Vec<f64>>>,
     csv: Option<Spanned<String>>,
+    n: Option<Spanned<usize>>,
+    seed: Option<u64>,
+    second_order: Option<bool>,
+    trajectories: Option<Spanned<usize>>,
+    levels: Option<Spanned<usize>>,
+    #[serde(default)]
+    factor: Vec<RawFactor>,
 }
 
 #[derive(Deserialize)]
@@ -363,6 +522,7 @@ impl Study {
         };
         let ride = ride_settings(&src, &raw.road)?;
         let design = design(&src, &raw.design, &params)?;
+        let sensitivity = sensitivity_settings(&src, raw.sensitivity.as_ref())?;
         if raw.timeseries && design.len() > MAX_TIMESERIES_POINTS {
             return Err(src.error(
                 src.section("design"),
@@ -385,6 +545,7 @@ impl Study {
             integrator,
             ride,
             design,
+            sensitivity,
             source: StudySource { path: path.display().to_string(), text: text.to_string() },
         })
     }
@@ -499,8 +660,14 @@ fn design(src: &Source<'_>, d: &RawDesign, base: &Params) -> Result<Design, Stud
         "oat" => &["ranges", "points", "axis"],
         "grid" => &["axis"],
         "points" => &["columns", "rows", "csv"],
+        "lhs" => &["ranges", "factor", "n", "seed"],
+        "sobol" => &["ranges", "factor", "n", "second_order"],
+        "morris" => &["ranges", "factor", "trajectories", "levels", "seed"],
         other => {
-            return Err(src.at(&d.kind, format!("unknown design kind `{other}`; valid: baseline, oat, grid, points")));
+            return Err(src.at(
+                &d.kind,
+                format!("unknown design kind `{other}`; valid: baseline, oat, grid, points, lhs, sobol, morris"),
+            ));
         }
     };
     let present = [
@@ -510,6 +677,12 @@ fn design(src: &Source<'_>, d: &RawDesign, base: &Params) -> Result<Design, Stud
         ("columns", !d.columns.is_empty()),
         ("rows", !d.rows.is_empty()),
         ("csv", d.csv.is_some()),
+        ("n", d.n.is_some()),
+        ("seed", d.seed.is_some()),
+        ("second_order", d.second_order.is_some()),
+        ("trajectories", d.trajectories.is_some()),
+        ("levels", d.levels.is_some()),
+        ("factor", !d.factor.is_empty()),
     ];
     if let Some((key, _)) = present.iter().find(|(k, p)| *p && !allowed.contains(k)) {
         return Err(src.error(
@@ -519,6 +692,7 @@ fn design(src: &Source<'_>, d: &RawDesign, base: &Params) -> Result<Design, Stud
     }
     match kind {
         "baseline" => Ok(Design::Baseline),
+        "lhs" | "sobol" | "morris" => sampled(src, d, kind, base),
         "oat" => {
             let (ranges, points, axis) = (&d.ranges, &d.points, &d.axis);
             let n = points.as_ref().map(|p| *p.get_ref());
@@ -602,6 +776,118 @@ fn design(src: &Source<'_>, d: &RawDesign, base: &Params) -> Result<Design, Stud
             Ok(Design::Points { columns: names, rows: out })
         }
     }
+}
+
+/// Largest sampled design: the runner keeps the design in memory (a few doubles per run).
+const MAX_SAMPLED_RUNS: usize = 10_000_000;
+
+/// The factors of a sampled design: `ranges = "table3"` and/or `[[design.factor]]`, each range
+/// valid for the baseline at both ends.
+fn factors(src: &Source<'_>, d: &RawDesign, base: &Params) -> Result<Vec<Factor>, StudyError> {
+    let whole = src.section("design");
+    let mut out: Vec<Factor> = Vec::new();
+    if let Some(r) = &d.ranges {
+        if r.get_ref() != "table3" {
+            return Err(src.at(r, format!("unknown ranges `{}`; valid: table3", r.get_ref())));
+        }
+        out.extend(TABLE3.iter().map(|&(name, from, to)| Factor { name, from, to }));
+    }
+    for f in &d.factor {
+        let name = param_name(src, &f.name)?;
+        if out.iter().any(|o| o.name == name) {
+            return Err(src.at(&f.name, format!("factor `{name}` appears twice")));
+        }
+        if !(f.from.is_finite() && f.to.is_finite() && f.from < f.to) {
+            return Err(src.at(&f.name, format!("factor `{name}`: from = {} must be below to = {}", f.from, f.to)));
+        }
+        for v in [f.from, f.to] {
+            let mut p = base.clone();
+            p.set(name, v).map_err(|e| src.at(&f.name, e))?;
+            p.validate().map_err(|e| src.at(&f.name, format!("{name} = {v}: {e}")))?;
+        }
+        out.push(Factor { name, from: f.from, to: f.to });
+    }
+    if out.is_empty() {
+        return Err(src.error(whole, "a sampled design needs `ranges = \"table3\"` or at least one [[design.factor]]"));
+    }
+    Ok(out)
+}
+
+fn sampled(src: &Source<'_>, d: &RawDesign, kind: &str, base: &Params) -> Result<Design, StudyError> {
+    let whole = src.section("design");
+    let factors = factors(src, d, base)?;
+    let k = factors.len();
+    let gsa = |e: dhis_gsa::GsaError| src.error(whole, e);
+    let need = |key: &Option<Spanned<usize>>, name: &str, min: usize| -> Result<usize, StudyError> {
+        let v = key.as_ref().ok_or_else(|| src.error(whole, format!("a {kind} design needs `{name}`")))?;
+        if *v.get_ref() < min {
+            return Err(src.at(v, format!("{name} = {} is outside its valid range [{min}, inf)", v.get_ref())));
+        }
+        Ok(*v.get_ref())
+    };
+    let design = match kind {
+        "lhs" => {
+            let n = need(&d.n, "n", 1)?;
+            let seed = d.seed.unwrap_or(0);
+            let unit = dhis_gsa::lhs(n, k, seed).map_err(gsa)?;
+            Design::Lhs { factors, n, seed, unit }
+        }
+        "sobol" => {
+            let n = need(&d.n, "n", 2)?;
+            let second_order = d.second_order.unwrap_or(false);
+            if n.saturating_mul(dhis_gsa::rows_per_base(k, second_order)) > MAX_SAMPLED_RUNS {
+                let at = d.n.as_ref().expect("checked");
+                return Err(src.at(at, format!("n = {n} gives more than {MAX_SAMPLED_RUNS} runs")));
+            }
+            let saltelli = dhis_gsa::saltelli(n, k, second_order).map_err(gsa)?;
+            Design::Sobol { factors, n, second_order, saltelli }
+        }
+        _ => {
+            let r = need(&d.trajectories, "trajectories", 2)?;
+            let levels = match &d.levels {
+                Some(l) if *l.get_ref() < 2 || l.get_ref() % 2 == 1 => {
+                    return Err(src.at(l, format!("levels = {} must be even and at least 2", l.get_ref())));
+                }
+                Some(l) => *l.get_ref(),
+                None => 4,
+            };
+            let seed = d.seed.unwrap_or(0);
+            let morris = dhis_gsa::morris(r, k, levels, seed).map_err(gsa)?;
+            Design::Morris { factors, trajectories: r, levels, seed, morris }
+        }
+    };
+    if design.len() > MAX_SAMPLED_RUNS {
+        return Err(src.error(whole, format!("the design has {} runs, more than {MAX_SAMPLED_RUNS}", design.len())));
+    }
+    Ok(design)
+}
+
+fn sensitivity_settings(src: &Source<'_>, raw: Option<&RawSensitivity>) -> Result<SensitivitySettings, StudyError> {
+    let mut s = SensitivitySettings::default();
+    let Some(r) = raw else { return Ok(s) };
+    if let Some(b) = &r.bootstrap {
+        if !(2..=1_000_000).contains(b.get_ref()) {
+            return Err(src.at(b, format!("bootstrap = {} is outside its valid range [2, 1000000]", b.get_ref())));
+        }
+        s.bootstrap = *b.get_ref();
+    }
+    if let Some(c) = &r.confidence {
+        if !(*c.get_ref() > 0.0 && *c.get_ref() < 1.0) {
+            return Err(src.at(c, format!("confidence = {} is outside its valid range (0, 1)", c.get_ref())));
+        }
+        s.confidence = *c.get_ref();
+    }
+    if let Some(seed) = r.seed {
+        s.seed = seed;
+    }
+    if let Some(f) = &r.failed {
+        s.failed = match f.get_ref().as_str() {
+            "fail" => FailedRuns::Fail,
+            "drop" => FailedRuns::Drop,
+            other => return Err(src.at(f, format!("unknown failed = `{other}`; valid: fail, drop"))),
+        };
+    }
+    Ok(s)
 }
 
 /// Where a design row came from, for its error messages.

@@ -78,6 +78,17 @@ impl Table {
         self.push(with_meta(Field::new(name, DataType::UInt64, false), None, description), Arc::new(array))
     }
 
+    /// Adds a nullable unsigned integer column.
+    pub fn opt_u64(
+        &mut self,
+        name: &str,
+        description: &str,
+        values: impl IntoIterator<Item = Option<u64>>,
+    ) -> &mut Self {
+        let array: UInt64Array = values.into_iter().collect();
+        self.push(with_meta(Field::new(name, DataType::UInt64, true), None, description), Arc::new(array))
+    }
+
     /// Adds a string column.
     pub fn str<S: AsRef<str>>(
         &mut self,
