@@ -2,8 +2,8 @@
 
 SALib reads the same design (the parameter columns of runs.parquet, in run order) and the same
 outputs, and its point estimates must match the ones dhis wrote to sensitivity.parquet to 1e-9:
-S1 and ST (Saltelli 2010 / Jansen, SALib's estimator) for a sobol design, mu, mu_star and sigma
-for a morris design. Bootstrap intervals are not compared: they depend on each library's random
+S1, ST (Saltelli 2010 / Jansen, SALib's estimator) and, with second order, S2 for a sobol
+design; mu, mu_star and sigma for a morris design. Bootstrap intervals are not compared: they depend on each library's random
 generator.
 
 usage: check_gsa.py STUDY_DIR [STUDY_DIR ...]
@@ -39,6 +39,15 @@ def check(study_dir: str) -> int:
             if spec["method"] == "sobol":
                 ref = sobol.analyze(problem, y, calc_second_order=spec["second_order"], print_to_console=False, seed=1)
                 pairs = [("S1", ref["S1"]), ("ST", ref["ST"])]
+                if spec["second_order"]:
+                    for j in range(len(names)):
+                        for k in range(j + 1, len(names)):
+                            row = mine[(mine.statistic == "S2") & (mine.parameter == names[j]) & (mine.parameter2 == names[k])]
+                            assert len(row) == 1, f"{study_dir}: {susp} {metric} S2 {names[j]} x {names[k]}: {len(row)} rows"
+                            diff = abs(float(row["value"].iloc[0]) - float(ref["S2"][j, k]))
+                            worst = max(worst, diff)
+                            assert diff <= TOL, f"{study_dir}: {susp} {metric} S2 {names[j]} x {names[k]}: {diff}"
+                            compared += 1
             else:
                 x = group[names].to_numpy(dtype=float)
                 ref = morris.analyze(problem, x, y, num_levels=spec["levels"], print_to_console=False, seed=1)

@@ -49,13 +49,19 @@ pub enum Command {
     /// Join the part files of sharded runs (`dhis run --shard K/N`) into the files an
     /// unsharded run writes.
     Merge(MergeArgs),
-    /// Recompute sensitivity.parquet and sensitivity.md of a study folder from its runs.parquet,
-    /// without running the model: g(x) for oat designs, Sobol S1/ST(/S2) for sobol designs,
-    /// Morris μ/μ*/σ for morris designs (for example after `dhis merge`). The estimation
-    /// settings are those recorded in runs.parquet.
+    /// Recompute the sensitivity summaries of a study folder from its runs.parquet.
+    ///
+    /// Rewrites sensitivity.parquet and sensitivity.md without running the model: g(x) for
+    /// oat designs, Sobol S1/ST (and S2) for sobol designs, Morris μ/μ*/σ for morris designs,
+    /// for example after `dhis merge`. The design, factors and estimation settings are those
+    /// recorded in the metadata of runs.parquet.
     Analyze(AnalyzeArgs),
-    /// Draw the paper's Figures 5–13 from a `dhis reproduce` folder and write report.md and a
-    /// self-contained report.html beside them (g(x) tables, parameter ranking, claims table).
+    /// Draw the paper's Figures 5–13 and write report.md and report.html.
+    ///
+    /// Reads a `dhis reproduce` folder and writes, by default into RESULTS_DIR/report, one file
+    /// per figure and format, report.md (figures, g(x) tables with the parameter ranking, the
+    /// claims table) and the same as one self-contained report.html (figures embedded), ready
+    /// to publish as a CI artifact.
     Report(ReportArgs),
     /// Check the paper's qualitative claims against a `dhis reproduce` folder.
     ///
