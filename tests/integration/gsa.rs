@@ -44,17 +44,9 @@ bootstrap = 200
 seed = 3
 "#;
 
-fn read(p: &Path) -> (Vec<RecordBatch>, std::collections::HashMap<String, String>) {
+fn read(p: &Path) -> (Vec<RecordBatch>, std::collections::BTreeMap<String, String>) {
     let r = ParquetRecordBatchReaderBuilder::try_new(File::open(p).unwrap()).unwrap();
-    let meta = r
-        .metadata()
-        .file_metadata()
-        .key_value_metadata()
-        .into_iter()
-        .flatten()
-        .filter_map(|kv| Some((kv.key.clone(), kv.value.clone()?)))
-        .collect();
-    (r.build().unwrap().map(Result::unwrap).collect(), meta)
+    (r.build().unwrap().map(Result::unwrap).collect(), dhis_study::table::read_metadata(p).unwrap())
 }
 
 fn strings(b: &RecordBatch, name: &str) -> Vec<Option<String>> {

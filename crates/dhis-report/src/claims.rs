@@ -198,20 +198,18 @@ pub fn check_claims(r: &Results) -> Result<Vec<Claim>, ReportError> {
     let [p0, daf, laf, rg] = TABLE3_LABELS.map(|p| p.name);
 
     // Section 4.1, Figure 5: the three suspensions at the defaults.
-    let phi: Vec<f64> = ["S-I", "S-II", "S-III"]
-        .iter()
-        .map(|s| r.baseline("fig05", s, "roll_amplitude_deg"))
-        .collect::<Result<_, _>>()?;
+    // S-I, S-II, S-III at the defaults.
+    let defaults = |metric| -> Result<Vec<f64>, ReportError> {
+        ["S-I", "S-II", "S-III"].iter().map(|s| r.baseline("fig05", s, metric)).collect()
+    };
+    let phi = defaults("roll_amplitude_deg")?;
     k.push(
         "Fig 5a, §4.1",
         "At the defaults the roll amplitude orders S-I > S-III > S-II (DHIS stiffens roll less than HIS)",
         format!("φ_a: S-I {} deg, S-III {} deg, S-II {} deg", num(phi[0]), num(phi[2]), num(phi[1])),
         phi[0] > phi[2] && phi[2] > phi[1],
     );
-    let f: Vec<f64> = ["S-I", "S-II", "S-III"]
-        .iter()
-        .map(|s| r.baseline("fig05", s, "ftz1_amplitude_n"))
-        .collect::<Result<_, _>>()?;
+    let f = defaults("ftz1_amplitude_n")?;
     k.push(
         "Fig 5b, §4.1",
         "Both hydraulic systems reduce the left-front tyre-force amplitude F_tz1a below S-I",

@@ -193,6 +193,13 @@ pub fn write(spec: &GsaSpec, runs: &Path, out: &Path) -> Result<GsaSummary, RunE
     let mut summary = GsaSummary::default();
     let mut notes: Vec<String> = Vec::new();
     for (group, data) in &groups {
+        // The design matrix is the same for every metric of a group.
+        let x = match spec.method {
+            Method::Morris => Some(Matrix::from_row_major(data.failed.len(), d, data.x.clone()).map_err(|e| {
+                RunError::Analysis(format!("{}: factor columns of {} {}: {e}", spec.study, group.0, group.1))
+            })?),
+            Method::Sobol => None,
+        };
         for (&metric, values) in &data.metrics {
             if values.iter().all(Option::is_none) {
                 continue;
@@ -229,50 +236,36 @@ pub fn write(spec: &GsaSpec, runs: &Path, out: &Path) -> Result<GsaSummary, RunE
             let result = match spec.method {
                 Method::Sobol => {
                     let kept = sobol_retain(&y, &failed, d, spec.second_order, policy).map_err(fail)?;
-                    match sobol_analyze(&kept.y, d, spec.second_order, &boot) {
-                        Ok(ix) => {
-                            let (n, dropped) = (ix.n_base as u64, kept.dropped.len() as u64);
-                            for (j, e) in ix.s1.iter().enumerate() {
-                                rows.push(base("S1", j, e.value, e.conf, Some(e.low), Some(e.high), n, dropped));
-                            }
-                            for (j, e) in ix.st.iter().enumerate() {
-                                rows.push(base("ST", j, e.value, e.conf, Some(e.low), Some(e.high), n, dropped));
-                            }
-                            for p in &ix.s2 {
-                                let e = p.estimate;
-                                let mut o = base("S2", p.j, e.value, e.conf, Some(e.low), Some(e.high), n, dropped);
-                                o.parameter2 = Some(spec.factors[p.k].name.clone());
-                                rows.push(o);
-                            }
-                            Ok(kept.dropped.len())
+                    sobol_analyze(&kept.y, d, spec.second_order, &boot).map(|ix| {
+                        let (n, dropped) = (ix.n_base as u64, kept.dropped.len() as u64);
+                        for (j, e) in ix.s1.iter().enumerate() {
+                            rows.push(base("S1", j, e.value, e.conf, Some(e.low), Some(e.high), n, dropped));
                         }
-                        Err(e) => Err(e),
-                    }
+                        for (j, e) in ix.st.iter().enumerate() {
+                            rows.push(base("ST", j, e.value, e.conf, Some(e.low), Some(e.high), n, dropped));
+                        }
+                        for p in &ix.s2 {
+                            let e = p.estimate;
+                            let mut o = base("S2", p.j, e.value, e.conf, Some(e.low), Some(e.high), n, dropped);
+                            o.parameter2 = Some(spec.factors[p.k].name.clone());
+                            rows.push(o);
+                        }
+                        kept.dropped.len()
+                    })
                 }
                 Method::Morris => {
-                    let x = Matrix::from_row_major(y.len(), d, data.x.clone()).map_err(fail)?;
-                    let kept = morris_retain(&x, &y, &failed, policy).map_err(fail)?;
-                    match morris_analyze(&kept.x, &kept.y, spec.levels, &boot) {
-                        Ok(ix) => {
-                            let (n, dropped) = (ix.trajectories as u64, kept.dropped.len() as u64);
-                            for j in 0..d {
-                                rows.push(base("mu", j, ix.mu[j], f64::NAN, None, None, n, dropped));
-                                rows.push(base(
-                                    "mu_star",
-                                    j,
-                                    ix.mu_star[j],
-                                    ix.mu_star_conf[j],
-                                    None,
-                                    None,
-                                    n,
-                                    dropped,
-                                ));
-                                rows.push(base("sigma", j, ix.sigma[j], f64::NAN, None, None, n, dropped));
-                            }
-                            Ok(kept.dropped.len())
+                    let x = x.as_ref().expect("built for morris designs");
+                    let kept = morris_retain(x, &y, &failed, policy).map_err(fail)?;
+                    morris_analyze(&kept.x, &kept.y, spec.levels, &boot).map(|ix| {
+                        let (n, dropped) = (ix.trajectories as u64, kept.dropped.len() as u64);
+                        for j in 0..d {
+                            rows.push(base("mu", j, ix.mu[j], f64::NAN, None, None, n, dropped));
+                            let (mu_star, conf) = (ix.mu_star[j], ix.mu_star_conf[j]);
+                            rows.push(base("mu_star", j, mu_star, conf, None, None, n, dropped));
+                            rows.push(base("sigma", j, ix.sigma[j], f64::NAN, None, None, n, dropped));
                         }
-                        Err(e) => Err(e),
-                    }
+                        kept.dropped.len()
+                    })
                 }
             };
             match result {
@@ -299,9 +292,9 @@ pub fn write(spec: &GsaSpec, runs: &Path, out: &Path) -> Result<GsaSummary, RunE
 
 /// 1 = most influential: by value, by |value| for μ (its sign only says the direction).
 fn ranks(rows: &[Out]) -> Vec<u64> {
-    let key = |o: &Out| (o.group.clone(), o.metric, o.statistic);
+    let same = |a: &Out, b: &Out| a.group == b.group && a.metric == b.metric && a.statistic == b.statistic;
     let score = |o: &Out| if o.statistic == "mu" { o.value.abs() } else { o.value };
-    rows.iter().map(|o| 1 + rows.iter().filter(|p| key(p) == key(o) && score(p) > score(o)).count() as u64).collect()
+    rows.iter().map(|o| 1 + rows.iter().filter(|p| same(p, o) && score(p) > score(o)).count() as u64).collect()
 }
 
 fn write_table(spec: &GsaSpec, rows: &[Out], out: &Path) -> Result<(), TableError> {

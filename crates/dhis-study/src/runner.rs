@@ -7,7 +7,6 @@
 //! that is stopped (Ctrl-C, `kill -9`) leaves its finished parts behind; `resume` computes only
 //! the missing ones, and `shard` computes a deterministic 1/N of them for `merge` to join.
 
-use std::collections::BTreeMap;
 use std::fs::{self, File};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -253,17 +252,7 @@ pub enum Analyzed {
 /// alone (after a merge, or with other estimation settings), without running the model.
 pub fn analyze(dir: &Path) -> Result<Analyzed, RunError> {
     let runs = dir.join("runs.parquet");
-    let file = File::open(&runs).map_err(|source| TableError::Io { path: runs.clone(), source })?;
-    let reader = ParquetRecordBatchReaderBuilder::try_new(file)
-        .map_err(|source| TableError::Parquet { path: runs.clone(), source })?;
-    let meta: BTreeMap<String, String> = reader
-        .metadata()
-        .file_metadata()
-        .key_value_metadata()
-        .into_iter()
-        .flatten()
-        .filter_map(|kv| Some((kv.key.clone(), kv.value.clone()?)))
-        .collect();
+    let meta = crate::table::read_metadata(&runs)?;
     let bad = |what: &str| RunError::Analysis(format!("{}: {what}", runs.display()));
     if let Some(text) = meta.get("dhis.gsa") {
         let spec: crate::gsa::GsaSpec =

@@ -1,6 +1,6 @@
 //! Columnar tables with a unit on every numeric column, written to Parquet atomically.
 
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 use std::fs::{self, File};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -172,6 +172,21 @@ pub fn write_parquet(path: &Path, batch: &RecordBatch, metadata: &[(&str, String
         let _ = fs::remove_file(&tmp);
     }
     result
+}
+
+/// The file key-value metadata of a Parquet file (the counterpart of `metadata` in
+/// [`write_parquet`]); keys without a value are left out.
+pub fn read_metadata(path: &Path) -> Result<BTreeMap<String, String>, TableError> {
+    let file = File::open(path).map_err(|source| TableError::Io { path: path.to_path_buf(), source })?;
+    let reader = parquet::file::serialized_reader::SerializedFileReader::new(file)
+        .map_err(|source| TableError::Parquet { path: path.to_path_buf(), source })?;
+    Ok(parquet::file::reader::FileReader::metadata(&reader)
+        .file_metadata()
+        .key_value_metadata()
+        .into_iter()
+        .flatten()
+        .filter_map(|kv| Some((kv.key.clone(), kv.value.clone()?)))
+        .collect())
 }
 
 /// Where a file is written before it is renamed to `path`.
