@@ -1,12 +1,11 @@
 //! End-to-end runs of the `dhis` binary.
 
-use std::fs::File;
 use std::process::Output;
 
-use arrow::array::{Array, Float64Array, StringArray};
-use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use dhis_study::io::Frame;
+use dhis_study::schema::{col, key};
 
-use crate::common::{dhis_env, documented_columns, scratch};
+use crate::common::{dhis_env, scratch};
 
 fn dhis(args: &[&str]) -> Output {
     dhis_env(args, &[])
@@ -28,23 +27,18 @@ fn simulate_defaults_print_metrics_and_write_the_time_series() {
     }
     assert!(stdout.contains("integrator: dopri5 (rtol 1e-5)"), "{stdout}");
 
-    let reader = ParquetRecordBatchReaderBuilder::try_new(File::open(&out).unwrap()).unwrap();
-    let kv = reader.metadata().file_metadata().key_value_metadata().unwrap().clone();
-    let key = |k: &str| kv.iter().find(|e| e.key == k).and_then(|e| e.value.clone()).unwrap_or_default();
-    assert_eq!(key("dhis.model_spec_sections"), "1,2,3,4,5,6,7,8,9");
-    assert!(key("dhis.params").contains("\"p0_mpa\":2.0"));
-    let schema = reader.schema().clone();
+    let f = Frame::read(&out, None).unwrap();
+    assert_eq!(f.metadata[key::LAYOUT], "timeseries");
+    assert_eq!(f.metadata[key::MODEL], "docs/model.md §1-§11");
+    assert!(f.metadata[key::STUDY].contains("\"p0_mpa\":2.0"), "{}", f.metadata[key::STUDY]);
+    assert_eq!(f.metadata[key::STUDY_HASH], dhis_study::content_hash(&f.metadata[key::STUDY]));
+    let schema = dhis_study::io::batches(&out).unwrap().0;
     assert_eq!(schema.field_with_name("ftz1_n").unwrap().metadata()["unit"], "N");
     assert_eq!(schema.field_with_name("roll_deg").unwrap().metadata()["unit"], "deg");
-    let batches: Vec<_> = reader.build().unwrap().map(Result::unwrap).collect();
-    let rows: usize = batches.iter().map(|b| b.num_rows()).sum();
-    assert_eq!(rows, 3 * 1601, "8 s at 5 ms per suspension");
-    let b = &batches[0];
-    let col = |n: &str| b.column_by_name(n).unwrap().as_any().downcast_ref::<Float64Array>().unwrap().clone();
-    let susp = b.column_by_name("suspension").unwrap().as_any().downcast_ref::<StringArray>().unwrap().clone();
-    assert_eq!(susp.value(0), "S-I");
-    assert!((col("ftz1_n").value(0) - 4282.0).abs() < 0.1);
-    assert!(col("pressure_a_mpa").is_null(0), "S-I has no circuit pressure");
+    assert_eq!(f.len(), 3 * 1601, "8 s at 5 ms per suspension");
+    assert_eq!(f.text(col::SUSPENSION).unwrap()[0].as_deref(), Some("S-I"));
+    assert!((f.float("ftz1_n").unwrap()[0].unwrap() - 4282.0).abs() < 0.1);
+    assert!(f.float("pressure_a_mpa").unwrap()[0].is_none(), "S-I has no circuit pressure");
     // No partial file is left beside the result.
     assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
 }
@@ -78,8 +72,17 @@ fn bad_input_is_one_line_naming_key_value_and_range() {
     assert_eq!(o.status.code(), Some(2));
     let e = stderr(&o);
     assert_eq!(e.lines().count(), 1, "{e}");
-    assert!(e.starts_with("error: --set hydraulics.p0_mp=3: unknown parameter `hydraulics.p0_mp` (did you mean `hydraulics.p0_mpa`?); valid names: vehicle.m_s_kg,"), "{e}");
-    assert!(e.contains("manoeuvre.steer.cycles"), "{e}");
+    assert_eq!(
+        e.trim(),
+        "error: --set hydraulics.p0_mp=3: unknown parameter `hydraulics.p0_mp` (did you mean `hydraulics.p0_mpa`?); \
+         `dhis params` lists every name with its unit and range"
+    );
+    let o = dhis(&["params"]);
+    let listed = String::from_utf8(o.stdout).unwrap();
+    for p in dhis_model::registry::parameters() {
+        assert!(listed.lines().any(|l| l.starts_with(&format!("{} ", p.name()))), "{} not listed", p.name());
+    }
+    assert!(listed.contains("manoeuvre.sample_interval_s") && listed.contains("[0.00001, 10]"), "{listed}");
 
     let o = dhis(&["simulate", "--set", "hydraulics.lambda_a_f=1.2"]);
     assert_eq!(o.status.code(), Some(2));
@@ -119,14 +122,23 @@ fn steer_table_replaces_the_sine_and_reports_bad_rows_by_line() {
     assert!(stderr(&o).contains("steer.csv:3: road_wheel_deg `x` is not a number"), "{}", stderr(&o));
 }
 
+/// Guards that docs/results-schema.md is what the schema module generates (regenerate with
+/// `dhis schema > docs/results-schema.md`), and that `dhis schema` prints exactly that.
 #[test]
-fn results_schema_doc_lists_every_column() {
-    let table = dhis_study::timeseries_table(&[]).into_batch().unwrap();
-    let written: Vec<String> = table.schema().fields().iter().map(|f| f.name().clone()).collect();
-    assert_eq!(documented_columns("timeseries.parquet"), written);
-    let psd = dhis_study::psd_table(&[]).into_batch().unwrap();
-    let written: Vec<String> = psd.schema().fields().iter().map(|f| f.name().clone()).collect();
-    assert_eq!(documented_columns("psd.parquet"), written);
+fn results_schema_doc_is_generated_from_the_schema_module() {
+    let doc = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/results-schema.md")).unwrap();
+    assert!(
+        doc == dhis_study::schema::markdown(),
+        "docs/results-schema.md is stale: run `dhis schema > docs/results-schema.md`"
+    );
+    let o = dhis(&["schema"]);
+    assert!(o.status.success());
+    assert_eq!(String::from_utf8(o.stdout).unwrap(), doc);
+    let o = dhis(&["schema", "--format", "json"]);
+    let json: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let runs = &json["layouts"][0];
+    assert_eq!(runs["layout"], "runs");
+    assert_eq!(runs["columns"].as_array().unwrap().len(), dhis_study::schema::runs().columns.len());
 }
 
 #[test]
@@ -161,9 +173,10 @@ fn ride_defaults_print_three_suspensions_in_three_modes_and_write_psd() {
         row.split_whitespace().last().unwrap().parse().unwrap()
     };
     assert!(total("S-II") > total("S-III") && total("S-III") > total("S-I"), "{stdout}");
-    let reader = ParquetRecordBatchReaderBuilder::try_new(File::open(&psd).unwrap()).unwrap();
-    assert_eq!(reader.schema().field_with_name("frequency_hz").unwrap().metadata()["unit"], "Hz");
-    let n: usize = reader.build().unwrap().map(|b| b.unwrap().num_rows()).sum();
+    let (schema, batches) = dhis_study::io::batches(&psd).unwrap();
+    assert_eq!(schema.field_with_name(col::FREQUENCY).unwrap().metadata()["unit"], "Hz");
+    assert_eq!(schema.metadata()[key::LAYOUT], "psd");
+    let n: usize = batches.map(|b| b.unwrap().num_rows()).sum();
     assert_eq!(n, 3 * 3 * 400 * 5);
 
     let o = dhis(&["ride", "--mode", "twist"]);
@@ -172,4 +185,32 @@ fn ride_defaults_print_three_suspensions_in_three_modes_and_write_psd() {
     let o = dhis(&["ride", "--band", "80,0.5"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("high_hz = 0.5 Hz is invalid"), "{}", stderr(&o));
+}
+
+/// Guards that a build from a git checkout names its commit in `dhis --version` and in every
+/// result file, so a result can be traced to the code that made it.
+#[test]
+fn version_and_result_files_name_the_commit() {
+    let o = dhis(&["--version"]);
+    let line = String::from_utf8(o.stdout).unwrap();
+    assert!(line.starts_with(&format!("dhis {}", dhis_study::DHIS_VERSION)), "{line}");
+    let head = std::process::Command::new("git")
+        .args(["rev-parse", "HEAD"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string());
+    match (head, dhis_study::GIT_COMMIT) {
+        (Some(head), Some(commit)) => {
+            assert_eq!(commit, head, "built from another commit than the checkout's HEAD");
+            assert!(line.contains(&head), "{line}");
+            let dir = scratch("version_commit");
+            let out = dir.join("ts.parquet");
+            assert!(dhis(&["simulate", "--suspension", "S-I", "--out", out.to_str().unwrap()]).status.success());
+            assert_eq!(dhis_study::io::read_metadata(&out).unwrap()[key::COMMIT], head);
+        }
+        (None, commit) => assert!(commit.is_none() || line.contains(commit.unwrap_or_default())),
+        (Some(head), None) => panic!("built inside the checkout at {head} but the commit is unknown"),
+    }
 }

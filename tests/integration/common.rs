@@ -22,18 +22,6 @@ pub fn scratch(name: &str) -> PathBuf {
     dir
 }
 
-/// The column names listed in the table under `## {file}` of docs/results-schema.md.
-pub fn documented_columns(file: &str) -> Vec<String> {
-    let doc = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/results-schema.md")).unwrap();
-    let section = doc.split(&format!("## {file}\n")).nth(1).unwrap_or_else(|| panic!("no section for {file}"));
-    let section = section.split("\n## ").next().unwrap();
-    section
-        .lines()
-        .filter(|l| l.starts_with("| ") && !l.starts_with("| column"))
-        .map(|l| l.split('|').nth(1).unwrap().trim().to_string())
-        .collect()
-}
-
 /// The paper studies reproduced once per test binary (`dhis reproduce`), shared by every test
 /// that reads them; they never write into it.
 pub fn paper_results() -> &'static Path {

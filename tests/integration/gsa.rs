@@ -2,19 +2,18 @@
 //! runs.parquet, the indices in sensitivity.parquet, `dhis analyze`, shards, and the failed-run
 //! policy.
 
-use std::fs::{self, File};
+use std::fs;
 use std::path::Path;
 use std::sync::Arc;
 
-use arrow::array::{Array, Float64Array, StringArray, UInt64Array};
+use arrow::array::{Array, DictionaryArray};
+use arrow::datatypes::Int32Type;
 use arrow::record_batch::RecordBatch;
+use dhis_study::io::Frame;
+use dhis_study::schema::{col, key};
 use dhis_study::{Design, Study};
-use parquet::arrow::ArrowWriter;
-use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
-use parquet::file::metadata::KeyValue;
-use parquet::file::properties::WriterProperties;
 
-use crate::common::{dhis_env as dhis, documented_columns, scratch};
+use crate::common::{dhis_env as dhis, scratch};
 
 fn write_study(dir: &Path, name: &str, body: &str) -> std::path::PathBuf {
     let path = dir.join(format!("{name}.toml"));
@@ -44,14 +43,12 @@ bootstrap = 200
 seed = 3
 "#;
 
-fn read(p: &Path) -> (Vec<RecordBatch>, std::collections::BTreeMap<String, String>) {
-    let r = ParquetRecordBatchReaderBuilder::try_new(File::open(p).unwrap()).unwrap();
-    (r.build().unwrap().map(Result::unwrap).collect(), dhis_study::table::read_metadata(p).unwrap())
+fn read(p: &Path) -> Frame {
+    Frame::read(p, None).unwrap()
 }
 
-fn strings(b: &RecordBatch, name: &str) -> Vec<Option<String>> {
-    let a = b.column_by_name(name).unwrap().as_any().downcast_ref::<StringArray>().unwrap();
-    a.iter().map(|s| s.map(str::to_string)).collect()
+fn strings(f: &Frame, name: &str) -> Vec<Option<String>> {
+    f.text(name).unwrap().iter().map(|s| s.as_deref().map(str::to_string)).collect()
 }
 
 fn run_ok(study: &Path, out: &Path, extra: &[&str]) {
@@ -103,11 +100,12 @@ fn lhs_and_morris_designs_map_the_unit_cube_onto_the_factor_ranges() {
     let study = Study::load(&lhs).unwrap();
     assert_eq!(study.design.len(), 40);
     // One point per stratum of each Table 3 range.
-    for (j, (name, from, to)) in dhis_study::study::TABLE3.iter().enumerate() {
-        let mut strata: Vec<usize> =
-            (0..40).map(|i| ((study.design.point(i).1[j].1 - from) / (to - from) * 40.0).floor() as usize).collect();
+    for (j, t) in dhis_model::TABLE3.iter().enumerate() {
+        let mut strata: Vec<usize> = (0..40)
+            .map(|i| ((study.design.point(i).1[j].1 - t.from) / (t.to - t.from) * 40.0).floor() as usize)
+            .collect();
         strata.sort_unstable();
-        assert_eq!(strata, (0..40).collect::<Vec<_>>(), "{name}");
+        assert_eq!(strata, (0..40).collect::<Vec<_>>(), "{}", t.name);
     }
     let morris =
         write_study(&dir, "morris", "[design]\nkind = \"morris\"\ntrajectories = 6\nseed = 2\nranges = \"table3\"\n");
@@ -121,9 +119,9 @@ fn lhs_and_morris_designs_map_the_unit_cube_onto_the_factor_ranges() {
             let moved: Vec<f64> = a
                 .iter()
                 .zip(&b)
-                .zip(dhis_study::study::TABLE3)
+                .zip(dhis_model::TABLE3)
                 .filter(|((x, y), _)| x.1 != y.1)
-                .map(|((x, y), (_, from, to))| (y.1 - x.1).abs() / (to - from))
+                .map(|((x, y), t)| (y.1 - x.1).abs() / (t.to - t.from))
                 .collect();
             assert_eq!(moved.len(), 1, "trajectory {t} step {step}");
             assert!((moved[0] - 2.0 / 3.0).abs() < 1e-12, "trajectory {t} step {step}: {moved:?}");
@@ -137,25 +135,23 @@ fn sobol_study_records_roles_writes_indices_and_analyze_recomputes_them() {
     let study = write_study(&dir, "sobol", SOBOL);
     let out = dir.join("out");
     run_ok(&study, &out, &[]);
-    let (runs, meta) = read(&out.join("runs.parquet"));
-    assert!(meta.contains_key("dhis.gsa"));
-    let b = &runs[0];
-    let roles = strings(b, "role");
+    let b = read(&out.join("runs.parquet"));
+    assert!(b.metadata.contains_key(key::GSA));
+    let roles = strings(&b, col::ROLE);
     // SALib's row order: A, AB_1, AB_2, AB_3, B per base sample.
     assert_eq!(roles[..5].iter().map(|r| r.clone().unwrap()).collect::<Vec<_>>(), ["A", "AB_1", "AB_2", "AB_3", "B"]);
-    let base = b.column_by_name("base").unwrap().as_any().downcast_ref::<UInt64Array>().unwrap();
-    assert_eq!((base.value(0), base.value(4), base.value(5)), (0, 0, 1));
-    assert!(b.column_by_name("trajectory").unwrap().is_null(0));
+    let base = b.int(col::BASE).unwrap();
+    assert_eq!((base[0], base[4], base[5]), (Some(0), Some(0), Some(1)));
+    assert!(b.int(col::TRAJECTORY).unwrap()[0].is_none());
     // AB_2 is A with the second factor from B.
-    let col = |n: &str| b.column_by_name(n).unwrap().as_any().downcast_ref::<Float64Array>().unwrap().clone();
-    let (p0, daf) = (col("hydraulics.p0_mpa"), col("hydraulics.delta_a_f_cm2"));
-    assert_eq!(p0.value(2), p0.value(0));
-    assert_eq!(daf.value(2), daf.value(4));
+    let (p0, daf) = (b.float("hydraulics.p0_mpa").unwrap(), b.float("hydraulics.delta_a_f_cm2").unwrap());
+    assert_eq!(p0[2], p0[0]);
+    assert_eq!(daf[2], daf[4]);
 
-    let (sens, meta) = read(&out.join("sensitivity.parquet"));
-    let names: Vec<String> = sens[0].schema().fields().iter().map(|f| f.name().clone()).collect();
-    assert_eq!(names, documented_columns("sensitivity.parquet of a Sobol or Morris design"));
-    assert!(meta["dhis.layout"].contains("statistic"));
+    let sens = read(&out.join("sensitivity.parquet"));
+    assert_eq!(sens.metadata[key::LAYOUT], "sensitivity");
+    assert_eq!(sens.metadata[key::STUDY_HASH], b.metadata[key::STUDY_HASH]);
+    let sens = [sens];
     let stats = strings(&sens[0], "statistic");
     assert!(stats.iter().any(|s| s.as_deref() == Some("S1")) && stats.iter().any(|s| s.as_deref() == Some("ST")));
     // R_g1/R_g2 barely matters for the roll amplitude; p0 and ΔA_f carry it.
@@ -189,28 +185,25 @@ fn sobol_indices_do_not_depend_on_threads_or_shards() {
     }
 }
 
-/// Marks the `failed` runs failed in runs.parquet, keeping its metadata.
-fn fail_runs(runs: &Path, failed: &[u64]) {
-    let (batches, meta) = read(runs);
-    let props = WriterProperties::builder()
-        .set_key_value_metadata(Some(meta.into_iter().map(|(k, v)| KeyValue::new(k, v)).collect()))
-        .build();
-    let tmp = runs.with_extension("tmp");
-    let mut w = ArrowWriter::try_new(File::create(&tmp).unwrap(), batches[0].schema(), Some(props)).unwrap();
-    for b in &batches {
-        let run = b.column_by_name("run").unwrap().as_any().downcast_ref::<UInt64Array>().unwrap();
-        let status: StringArray = strings(b, "status")
-            .into_iter()
-            .enumerate()
-            .map(|(i, s)| if failed.contains(&run.value(i)) { Some("failed".to_string()) } else { s })
+/// Marks the `failed` runs failed in runs.parquet, keeping its schema and metadata.
+fn fail_runs(runs: &Path, failed: &[i64]) {
+    let (schema, batches) = dhis_study::io::batches(runs).unwrap();
+    let mut sink = dhis_study::io::ParquetSink::create(runs, schema.clone()).unwrap();
+    for b in batches {
+        let b = b.unwrap();
+        let run = b.column_by_name(col::RUN).unwrap().as_any().downcast_ref::<arrow::array::Int64Array>().unwrap();
+        let old =
+            arrow::compute::cast(b.column_by_name(col::STATUS).unwrap(), &arrow::datatypes::DataType::Utf8).unwrap();
+        let old = old.as_any().downcast_ref::<arrow::array::StringArray>().unwrap();
+        let status: DictionaryArray<Int32Type> = (0..b.num_rows())
+            .map(|i| if failed.contains(&run.value(i)) { Some("failed") } else { Some(old.value(i)) })
             .collect();
-        let idx = b.schema().index_of("status").unwrap();
+        let idx = schema.index_of(col::STATUS).unwrap();
         let mut cols = b.columns().to_vec();
         cols[idx] = Arc::new(status);
-        w.write(&RecordBatch::try_new(b.schema(), cols).unwrap()).unwrap();
+        sink.write(&RecordBatch::try_new(schema.clone(), cols).unwrap()).unwrap();
     }
-    w.close().unwrap();
-    fs::rename(tmp, runs).unwrap();
+    sink.finish().unwrap();
 }
 
 #[test]
@@ -229,11 +222,11 @@ fn failed_runs_either_stop_the_analysis_or_drop_their_base_samples() {
             assert!(err.contains("2 run(s) failed, the first at row 5") && err.contains("failed = \"drop\""), "{err}");
         } else {
             assert!(o.status.success(), "{err}");
-            let (sens, _) = read(&out.join("sensitivity.parquet"));
-            let dropped = sens[0].column_by_name("dropped").unwrap().as_any().downcast_ref::<UInt64Array>().unwrap();
-            let samples = sens[0].column_by_name("samples").unwrap().as_any().downcast_ref::<UInt64Array>().unwrap();
-            assert!(dropped.iter().all(|d| d == Some(1)), "one base sample (runs 5 and 6) dropped");
-            assert!(samples.iter().all(|s| s == Some(63)));
+            let sens = read(&out.join("sensitivity.parquet"));
+            let dropped = sens.int(col::DROPPED).unwrap();
+            let samples = sens.int(col::SAMPLES).unwrap();
+            assert!(dropped.iter().all(|d| *d == Some(1)), "one base sample (runs 5 and 6) dropped");
+            assert!(samples.iter().all(|s| *s == Some(63)));
             let md = fs::read_to_string(out.join("sensitivity.md")).unwrap();
             assert!(md.contains("1 base samples dropped for failed runs"), "{md}");
         }

@@ -1,4 +1,4 @@
-//! Physics checks of dhis-model against closed forms of model-spec §5, symmetry, convergence
+//! Physics checks of dhis-model against closed forms of docs/model.md §5, symmetry, convergence
 //! and energy. Every tolerance is stated where it is used.
 
 use dhis_model::integrate::{IntegrateError, Span, integrate};
@@ -80,7 +80,7 @@ fn body_loads(m: &Model, zs: f64, phi: f64, theta: f64, settle: bool) -> (f64, f
     (f.iter().sum(), m_phi, m_theta)
 }
 
-/// Closed forms of model-spec §5 at the defaults, wheels fixed.
+/// Closed forms of docs/model.md §5 at the defaults, wheels fixed.
 struct ClosedForm {
     k_phi_springs: f64,
     k_bounce_springs: f64,

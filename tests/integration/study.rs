@@ -5,12 +5,13 @@ use std::fs::{self, File};
 use std::path::{Path, PathBuf};
 use std::process::Output;
 
-use arrow::array::{Array, Float64Array, StringArray, UInt64Array};
 use arrow::record_batch::RecordBatch;
+use dhis_study::io::Frame;
+use dhis_study::schema::{self, col, key};
 use dhis_study::{Design, Study};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 
-use crate::common::{dhis_env as dhis, documented_columns as documented, paper_results, scratch};
+use crate::common::{dhis_env as dhis, paper_results, scratch};
 
 fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     let p = dir.join(name);
@@ -168,23 +169,24 @@ fn outputs_are_identical_for_one_and_two_threads_and_read_back() {
     }
     assert!(!a.join("parts").exists(), "parts are removed once assembled");
     let (runs, schema) = batches(&a.join("runs.parquet"));
-    // 600 points × (handling + ride in one mode), three chunks of 256 points → 3 row groups.
+    // 600 points × (handling + ride in one mode), in one row group (up to 2^20 rows each).
     assert_eq!(runs.iter().map(|b| b.num_rows()).sum::<usize>(), 1200);
     let meta = ParquetRecordBatchReaderBuilder::try_new(File::open(a.join("runs.parquet")).unwrap()).unwrap();
-    assert_eq!(meta.metadata().num_row_groups(), 3);
+    assert_eq!(meta.metadata().num_row_groups(), 1);
     assert_eq!(schema.field_with_name("hydraulics.p0_mpa").unwrap().metadata()["unit"], "MPa");
     assert_eq!(schema.field_with_name("roll_amplitude_deg").unwrap().metadata()["unit"], "deg");
-    let run_col = runs[0].column_by_name("run").unwrap().as_any().downcast_ref::<UInt64Array>().unwrap();
-    assert!(run_col.values().windows(2).all(|w| w[0] <= w[1]), "rows ordered by run");
-    let (sens, _) = batches(&a.join("sensitivity.parquet"));
-    let b0 = &sens[0];
-    let metric = b0.column_by_name("metric").unwrap().as_any().downcast_ref::<StringArray>().unwrap();
-    let param = b0.column_by_name("parameter").unwrap().as_any().downcast_ref::<StringArray>().unwrap();
-    let g = b0.column_by_name("g").unwrap().as_any().downcast_ref::<Float64Array>().unwrap();
-    let roll_p0 = (0..b0.num_rows())
-        .find(|&i| metric.value(i) == "roll_amplitude_deg" && param.value(i) == "hydraulics.p0_mpa")
+    let f = Frame::read(&a.join("runs.parquet"), None).unwrap();
+    let run_col = f.int(col::RUN).unwrap();
+    assert!(run_col.windows(2).all(|w| w[0] <= w[1]), "rows ordered by run");
+    let sens = Frame::read(&a.join("sensitivity.parquet"), None).unwrap();
+    let (metric, param, g) =
+        (sens.text(col::METRIC).unwrap(), sens.text(col::PARAMETER).unwrap(), sens.float(col::VALUE).unwrap());
+    let roll_p0 = (0..sens.len())
+        .find(|&i| {
+            metric[i].as_deref() == Some("roll_amplitude_deg") && param[i].as_deref() == Some("hydraulics.p0_mpa")
+        })
         .unwrap();
-    assert!(g.value(roll_p0) > 0.0 && !g.is_null(roll_p0));
+    assert!(g[roll_p0].is_some_and(|g| g > 0.0));
 }
 
 #[test]
@@ -263,23 +265,68 @@ fn reproduce_writes_every_paper_figure_folder() {
     }
 }
 
+/// Guards the one-layout rule: every runs.parquet has the schema module's columns in order,
+/// whatever the design, with the baseline values filled in and the documented metadata keys in
+/// the Arrow schema metadata (what pyarrow's read_schema shows), no part-file leftovers.
 #[test]
-fn runs_and_sensitivity_columns_match_the_schema_doc() {
-    let dir = scratch("schema_doc");
-    let study = concat!(env!("CARGO_MANIFEST_DIR"), "/../../studies/fig07.toml");
-    let o = run(Path::new(study), &dir, &[], &[]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let names = |p: &Path| batches(p).1.fields().iter().map(|f| f.name().clone()).collect::<Vec<_>>();
-    let expected: Vec<String> = documented("runs.parquet")
-        .into_iter()
-        .flat_map(|c| {
-            if c == "`<parameter>`" {
-                vec!["hydraulics.delta_a_f_cm2".into(), "hydraulics.a_ft_cm2".into(), "hydraulics.a_fb_cm2".into()]
-            } else {
-                vec![c]
+fn every_study_writes_the_one_runs_layout_with_baselines_filled_in() {
+    let dir = paper_results();
+    let names = |s: &arrow::datatypes::Schema| s.fields().iter().map(|f| f.name().clone()).collect::<Vec<_>>();
+    let expected: Vec<String> = schema::runs().columns.iter().map(|c| c.name.to_string()).collect();
+    for fig in ["fig05", "fig06", "fig07", "fig11", "fig13"] {
+        let runs = dir.join(fig).join("runs.parquet");
+        let (_, s) = batches(&runs);
+        assert_eq!(names(&s), expected, "{fig}");
+        let meta = s.metadata();
+        for k in [key::LAYOUT, key::SCHEMA_VERSION, key::VERSION, key::MODEL, key::STUDY, key::STUDY_HASH, key::ROWS] {
+            assert!(meta.contains_key(k), "{fig}: {k} missing from the Arrow schema metadata");
+        }
+        assert!(!meta.contains_key(key::CHUNK), "{fig}: a part file's key leaked into the final file");
+        assert_eq!(meta[key::LAYOUT], "runs");
+        let f = Frame::read(&runs, None).unwrap();
+        assert_eq!(f.len().to_string(), meta[key::ROWS]);
+        assert!(f.text(col::STUDY).unwrap().iter().all(|s| s.as_deref() == Some(fig)));
+        // fig07 sweeps ΔA_f; p0 sat at its 2.0 MPa baseline and is recorded so.
+        let p0 = f.float("hydraulics.p0_mpa").unwrap();
+        if fig == "fig07" {
+            assert!(p0.iter().all(|v| *v == Some(2.0)));
+        }
+        assert!(p0.iter().all(Option::is_some), "{fig}: a model parameter is never null");
+        // A failed run has null metrics and a reason; an ok run a null message.
+        let (status, message) = (f.text(col::STATUS).unwrap(), f.text(col::MESSAGE).unwrap());
+        for i in 0..f.len() {
+            match status[i].as_deref() {
+                Some("ok") => assert!(message[i].is_none(), "{fig} row {i}"),
+                Some("failed") => {
+                    assert!(message[i].is_some());
+                    for m in schema::metrics() {
+                        assert!(f.float(m.name).unwrap()[i].is_none(), "{fig} row {i}: {} of a failed run", m.name);
+                    }
+                }
+                _ => {}
             }
-        })
-        .collect();
-    assert_eq!(names(&dir.join("runs.parquet")), expected);
-    assert_eq!(names(&dir.join("sensitivity.parquet")), documented("sensitivity.parquet"));
+        }
+    }
+    for fig in ["fig10", "fig13"] {
+        let (_, s) = batches(&dir.join(fig).join("sensitivity.parquet"));
+        let expected: Vec<String> = schema::sensitivity().columns.iter().map(|c| c.name.to_string()).collect();
+        assert_eq!(names(&s), expected, "{fig}");
+        assert_eq!(s.metadata()[key::LAYOUT], "sensitivity");
+    }
+    let (_, s) = batches(&dir.join("fig05/timeseries.parquet"));
+    assert_eq!(s.metadata()[key::LAYOUT], "timeseries");
+}
+
+/// Guards the storage types a data engineer relies on: categories as dictionaries, integers as
+/// int64, counts as integers.
+#[test]
+fn categorical_columns_are_dictionaries_and_integers_int64() {
+    use arrow::datatypes::DataType;
+    let (_, s) = batches(&paper_results().join("fig11/runs.parquet"));
+    for c in [col::STUDY, col::SUSPENSION, col::ANALYSIS, col::MODE, col::AXIS, col::ROLE, col::STATUS] {
+        assert!(matches!(s.field_with_name(c).unwrap().data_type(), DataType::Dictionary(..)), "{c}");
+    }
+    for c in [col::RUN, col::BASE, col::TRAJECTORY, col::STEP, col::RHS_EVALS, col::ROAD_FREQUENCIES] {
+        assert_eq!(s.field_with_name(c).unwrap().data_type(), &DataType::Int64, "{c}");
+    }
 }

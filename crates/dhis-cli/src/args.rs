@@ -5,16 +5,14 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, anyhow, bail};
 use clap::{Args, Parser, Subcommand};
-use dhis_model::manoeuvre::MANOEUVRE_PARAMETERS;
-use dhis_model::params::{PARAMETERS, ParamError};
+use dhis_model::registry::{self, Setup};
 use dhis_model::{Integrator, Manoeuvre, Params, Steer, SteerTable, Suspension};
 use dhis_ride::{AxisFactors, Band, Mode, RideSettings, RoadClass, RoadProfile, Weighting};
-use dhis_study::study::{all_names, unknown_name};
 
 /// Parameter sweeps and sensitivity studies of passenger cars with hydraulically
 /// interconnected suspensions (HIS) and the dual-accumulator variant (DHIS).
 #[derive(Parser)]
-#[command(name = "dhis", version, propagate_version = true)]
+#[command(name = "dhis", version = version_text(), propagate_version = true)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
@@ -71,6 +69,34 @@ pub enum Command {
     CheckClaims(CheckClaimsArgs),
     /// List every parameter name accepted by --set, with unit, default and valid range.
     Params,
+    /// Print the result schema: every file's columns with type, unit and meaning, and the
+    /// metadata keys (the text of docs/results-schema.md, or JSON).
+    Schema(SchemaArgs),
+}
+
+/// The version line: the release and, when built from a git checkout, the commit.
+fn version_text() -> &'static str {
+    static TEXT: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    TEXT.get_or_init(|| match dhis_study::GIT_COMMIT {
+        Some(c) => format!("{} (commit {c})", dhis_study::DHIS_VERSION),
+        None => format!("{} (commit unknown: not built from a git checkout)", dhis_study::DHIS_VERSION),
+    })
+}
+
+/// Output formats of `dhis schema`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum SchemaFormat {
+    /// The Markdown of docs/results-schema.md.
+    Md,
+    /// JSON for scripts.
+    Json,
+}
+
+#[derive(Args)]
+pub struct SchemaArgs {
+    /// Output format.
+    #[arg(long, value_enum, default_value = "md")]
+    pub format: SchemaFormat,
 }
 
 /// Figure file formats of `dhis report`.
@@ -320,12 +346,17 @@ pub fn ride_config(a: RideArgs) -> Result<RideConfig> {
     }
     modes.dedup();
     let class: RoadClass = a.class.parse().map_err(|e| anyhow!("--class: {e}"))?;
-    let mut params = Params::default();
+    let mut setup = Setup::default();
     for item in &a.set {
         let (name, value) = parse_assignment(item).with_context(|| format!("--set {item}"))?;
-        params.set(name, value).with_context(|| format!("--set {item}"))?;
+        let p = registry::find(name).with_context(|| format!("--set {item}"))?;
+        if p.is_manoeuvre() {
+            bail!("--set {item}: {name} is a handling manoeuvre parameter; it does not apply to a ride evaluation");
+        }
+        p.set(&mut setup, value).with_context(|| format!("--set {item}"))?;
     }
-    params.validate().context("--set")?;
+    setup.params.validate().context("--set")?;
+    let params = setup.params;
     let (low, high) = a.band.split_once(',').ok_or_else(|| anyhow!("--band {}: expected LOW,HIGH in Hz", a.band))?;
     let number =
         |v: &str| v.trim().parse::<f64>().map_err(|_| anyhow!("--band {}: `{}` is not a number", a.band, v.trim()));
@@ -417,37 +448,42 @@ pub struct SimulateConfig {
 
 pub fn simulate_config(a: SimulateArgs) -> Result<SimulateConfig> {
     let suspensions = parse_suspensions(&a.suspension)?;
-    let mut params = Params::default();
-    let mut manoeuvre = Manoeuvre::default();
+    let mut setup = Setup::default();
     if let Some(path) = &a.steer_table {
-        manoeuvre.steer = Steer::Table(read_steer_table(path)?);
+        setup.manoeuvre.steer = Steer::Table(read_steer_table(path)?);
     }
+    // Names and ranges are checked per assignment; the cross-field rules once all are made.
     for item in &a.set {
         let (name, value) = parse_assignment(item).with_context(|| format!("--set {item}"))?;
-        set_value(&mut params, &mut manoeuvre, name, value).with_context(|| format!("--set {item}"))?;
+        setup.set(name, value).with_context(|| format!("--set {item}"))?;
     }
-    params.validate().context("--set")?;
-    manoeuvre.validate().context("manoeuvre")?;
-    Ok(SimulateConfig { suspensions, params, manoeuvre, integrator: parse_integrator(&a.integrator)?, out: a.out })
+    setup.validate().context("--set")?;
+    let integrator = parse_integrator(&a.integrator)?;
+    check_grid(&integrator, &setup.manoeuvre)?;
+    Ok(SimulateConfig { suspensions, params: setup.params, manoeuvre: setup.manoeuvre, integrator, out: a.out })
+}
+
+/// A fixed-step integrator must land on every sample: the sample interval a whole multiple of
+/// the step.
+pub fn check_grid(integrator: &Integrator, manoeuvre: &Manoeuvre) -> Result<()> {
+    if let Integrator::Rk4 { step_s } = *integrator {
+        let ratio = manoeuvre.sample_interval_s / step_s;
+        if (ratio - ratio.round()).abs() > 1e-9 * ratio.max(1.0) || ratio.round() < 1.0 {
+            bail!(
+                "--integrator rk4:{step_s}: manoeuvre.sample_interval_s = {} is not a whole multiple of the step; \
+                 choose a step that divides it (e.g. rk4:{})",
+                manoeuvre.sample_interval_s,
+                manoeuvre.sample_interval_s / ratio.ceil().max(1.0)
+            );
+        }
+    }
+    Ok(())
 }
 
 fn parse_assignment(item: &str) -> Result<(&str, f64)> {
     let (name, value) = item.split_once('=').ok_or_else(|| anyhow!("expected NAME=VALUE"))?;
     let value: f64 = value.trim().parse().map_err(|_| anyhow!("`{}` is not a number", value.trim()))?;
     Ok((name.trim(), value))
-}
-
-/// Sets a model or manoeuvre parameter; an unknown name lists every valid one of both.
-pub fn set_value(params: &mut Params, manoeuvre: &mut Manoeuvre, name: &str, value: f64) -> Result<()> {
-    if name.starts_with("manoeuvre.") {
-        return Ok(manoeuvre.set(name, value)?);
-    }
-    match params.set(name, value) {
-        Err(ParamError::Unknown { .. }) => {
-            bail!("{}; valid names: {}", unknown_name(name), all_names().collect::<Vec<_>>().join(", "))
-        }
-        other => Ok(other?),
-    }
 }
 
 /// Parses `rk4`, `rk4:1e-4`, `dopri5`, `dopri5:1e-7`.
@@ -491,29 +527,9 @@ fn read_steer_table(path: &Path) -> Result<SteerTable> {
 }
 
 pub fn print_params() {
-    let defaults = Params::default();
-    println!("{:<36} {:>12} {:<10} {:<12} description", "name", "default", "unit", "valid");
-    for s in PARAMETERS {
-        println!(
-            "{:<36} {:>12} {:<10} {:<12} {}",
-            s.name,
-            (s.get)(&defaults),
-            s.unit,
-            s.range.to_string(),
-            s.description
-        );
-    }
-    let m = Manoeuvre::default();
-    let Steer::Sine(sine) = &m.steer else { unreachable!("the default manoeuvre is the sine steer") };
-    let rows = [
-        (MANOEUVRE_PARAMETERS[0], m.duration_s, "s", "simulated time"),
-        (MANOEUVRE_PARAMETERS[1], m.sample_interval_s, "s", "sample interval of metrics and time series"),
-        (MANOEUVRE_PARAMETERS[2], sine.handwheel_amplitude_deg, "deg", "sine steer amplitude at the handwheel"),
-        (MANOEUVRE_PARAMETERS[3], sine.frequency_hz, "Hz", "sine steer frequency"),
-        (MANOEUVRE_PARAMETERS[4], sine.start_s, "s", "sine steer start"),
-        (MANOEUVRE_PARAMETERS[5], sine.cycles, "1", "sine steer cycles"),
-    ];
-    for (name, value, unit, desc) in rows {
-        println!("{name:<36} {value:>12} {unit:<10} {:<12} {desc}", "");
+    println!("{:<40} {:>12} {:<10} {:<18} description", "name", "default", "unit", "valid");
+    for p in registry::parameters() {
+        let default = p.default_value().map_or("-".to_string(), |v| v.to_string());
+        println!("{:<40} {default:>12} {:<10} {:<18} {}", p.name(), p.unit(), p.range().to_string(), p.description());
     }
 }

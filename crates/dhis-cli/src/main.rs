@@ -41,6 +41,13 @@ fn main() -> ExitCode {
             args::print_params();
             Ok(())
         }
+        args::Command::Schema(a) => {
+            match a.format {
+                args::SchemaFormat::Md => print!("{}", dhis_study::schema::markdown()),
+                args::SchemaFormat::Json => println!("{:#}", dhis_study::schema::json()),
+            }
+            Ok(())
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

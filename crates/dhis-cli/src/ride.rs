@@ -3,7 +3,8 @@
 use anyhow::{Context, Result};
 use dhis_model::Model;
 use dhis_ride::{Ride, RideGrid};
-use dhis_study::{DHIS_VERSION, MODEL_SPEC_SECTIONS, psd_table, write_parquet};
+use dhis_study::schema::{self, key};
+use dhis_study::{io, psd_batch, write_parquet};
 
 use crate::args::{RideConfig, WeightingConfig};
 
@@ -29,7 +30,7 @@ pub fn run(c: &RideConfig) -> Result<()> {
                 r.total_m_s2
             );
             if c.psd.is_some() {
-                curves.extend(ride.weighted_psd(&grid, r.mode).into_iter().map(|p| (s.label(), r.mode.name(), p)));
+                curves.extend(ride.weighted_psd(&grid, r.mode).into_iter().map(|p| (s, r.mode, p)));
             }
         }
     }
@@ -47,14 +48,23 @@ pub fn run(c: &RideConfig) -> Result<()> {
         st.factors.z
     );
     if let Some(path) = &c.psd {
-        let t = psd_table(&curves);
-        let metadata = [
-            ("dhis.version", DHIS_VERSION.to_string()),
-            ("dhis.model_spec_sections", MODEL_SPEC_SECTIONS.to_string()),
-            ("dhis.params", serde_json::to_string(&c.params)?),
-            ("dhis.ride_settings", serde_json::to_string(&c.settings)?),
-        ];
-        write_parquet(path, &t.into_batch()?, &metadata).with_context(|| format!("writing {}", path.display()))?;
+        let inputs = serde_json::json!({
+            "name": "ride",
+            "suspensions": c.suspensions.iter().map(|s| s.label()).collect::<Vec<_>>(),
+            "modes": c.modes,
+            "params": c.params,
+            "ride": c.settings,
+        })
+        .to_string();
+        let meta = io::metadata(
+            schema::psd(),
+            &[
+                (key::STUDY, inputs.clone()),
+                (key::STUDY_HASH, dhis_study::content_hash(&inputs)),
+                (key::ROWS, curves.len().to_string()),
+            ],
+        );
+        write_parquet(path, &psd_batch(&curves, &meta)?).with_context(|| format!("writing {}", path.display()))?;
         println!("wrote {} ({} rows)", path.display(), curves.len());
     }
     Ok(())

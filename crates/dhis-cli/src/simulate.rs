@@ -2,7 +2,8 @@
 
 use anyhow::{Context, Result};
 use dhis_model::{Model, RunStatus, Sample, run_handling};
-use dhis_study::{DHIS_VERSION, MODEL_SPEC_SECTIONS, timeseries_table, write_parquet};
+use dhis_study::schema::{self, key};
+use dhis_study::{io, timeseries_batch, write_parquet};
 
 use crate::args::SimulateConfig;
 
@@ -40,16 +41,25 @@ pub fn run(c: &SimulateConfig) -> Result<()> {
         c.integrator, c.manoeuvre.sample_interval_s, c.manoeuvre.duration_s
     );
     let rows: usize = series.iter().map(|(_, _, v)| v.len()).sum();
-    let batch = timeseries_table(&series).into_batch()?;
-    let metadata = [
-        ("dhis.version", DHIS_VERSION.to_string()),
-        ("dhis.model_spec_sections", MODEL_SPEC_SECTIONS.to_string()),
-        ("dhis.layout", "long: one row per suspension and sample time; see docs/results-schema.md".to_string()),
-        ("dhis.integrator", serde_json::to_string(&c.integrator)?),
-        ("dhis.params", serde_json::to_string(&c.params)?),
-        ("dhis.manoeuvre", serde_json::to_string(&c.manoeuvre)?),
-    ];
-    write_parquet(&c.out, &batch, &metadata).with_context(|| format!("writing {}", c.out.display()))?;
+    // The inputs play the part of a study: recorded as canonical JSON with their hash.
+    let inputs = serde_json::json!({
+        "name": "simulate",
+        "suspensions": c.suspensions.iter().map(|s| s.label()).collect::<Vec<_>>(),
+        "params": c.params,
+        "manoeuvre": c.manoeuvre,
+        "integrator": c.integrator,
+    })
+    .to_string();
+    let meta = io::metadata(
+        schema::timeseries(),
+        &[
+            (key::STUDY, inputs.clone()),
+            (key::STUDY_HASH, dhis_study::content_hash(&inputs)),
+            (key::ROWS, rows.to_string()),
+        ],
+    );
+    let batch = timeseries_batch("simulate", &series, &meta)?;
+    write_parquet(&c.out, &batch).with_context(|| format!("writing {}", c.out.display()))?;
     println!("wrote {} ({rows} rows)", c.out.display());
     Ok(())
 }

@@ -1,4 +1,4 @@
-//! Handling runs (model-spec §8): integrate a manoeuvre, sample the signals a user plots and
+//! Handling runs (docs/model.md §8): integrate a manoeuvre, sample the signals a user plots and
 //! reduce them to the paper's metrics.
 
 use serde::{Deserialize, Serialize};
@@ -73,7 +73,7 @@ pub struct Sample {
     pub wheel_lift: bool,
 }
 
-/// The handling metrics of model-spec §8, over the whole run.
+/// The handling metrics of docs/model.md §8, over the whole run.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct HandlingMetrics {
     /// Roll amplitude φ_a = (max φ − min φ)/2, degrees.

@@ -1,4 +1,4 @@
-//! Roll-plane hydraulic subsystems S-II (HIS) and S-III (DHIS), model-spec §5.
+//! Roll-plane hydraulic subsystems S-II (HIS) and S-III (DHIS), docs/model.md §5.
 //!
 //! Circuit A joins the top chambers of struts 1, 3 with the bottom chambers of 2, 4; circuit B
 //! the top chambers of 2, 4 with the bottom chambers of 1, 3. Oil is incompressible and pipes

@@ -35,7 +35,7 @@ pub enum Integrator {
 }
 
 impl Integrator {
-    /// The reference integrator of model-spec §8: RK4 at 1 ms.
+    /// The reference integrator of docs/model.md §8: RK4 at 1 ms.
     pub const REFERENCE: Integrator = Integrator::Rk4 { step_s: 1e-3 };
     /// The default for studies: DOPRI5 at a tolerance that keeps the handling metrics within
     /// 0.01 % of the RK4 0.1 ms reference (measured in `docs/performance.md`).

@@ -1,5 +1,5 @@
 //! dhis-model: the 10-DOF vehicle of Chen, Zhang, Li & Zhang with spring-damper (S-I), HIS
-//! (S-II) and DHIS (S-III) suspensions, as fixed by `model-spec.md`.
+//! (S-II) and DHIS (S-III) suspensions, as specified in `docs/model.md`.
 //!
 //! Pure computation: no file I/O, no threads, no progress reporting. Parameters
 //! ([`Params`]) compile into a [`Model`]; [`run_handling`] integrates a [`Manoeuvre`] with an
@@ -11,6 +11,7 @@ pub mod integrate;
 pub mod manoeuvre;
 pub mod model;
 pub mod params;
+pub mod registry;
 pub mod suspension;
 pub mod tyre;
 
@@ -18,5 +19,6 @@ pub use handling::{Excitation, HandlingMetrics, HandlingRun, RunStatus, Sample, 
 pub use integrate::{IntegrationStats, Integrator};
 pub use manoeuvre::{Manoeuvre, SineSteer, Steer, SteerTable};
 pub use model::{Inputs, Model, ModelFailure, N_STATES, State, idx, mirror_state};
-pub use params::{GRAVITY, ParamError, Params};
+pub use params::{GRAVITY, ParamError, Params, TABLE3};
+pub use registry::{Parameter, Setup, SetupError};
 pub use suspension::Suspension;

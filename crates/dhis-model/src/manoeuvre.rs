@@ -1,4 +1,4 @@
-//! Steering manoeuvres (model-spec §8): the paper's sine-wave steer and a user time table.
+//! Steering manoeuvres (docs/model.md §8): the paper's sine-wave steer and a user time table.
 
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -81,9 +81,69 @@ pub enum ManoeuvreError {
         /// Valid range.
         range: Range,
     },
-    /// A malformed steer table.
-    #[error("steer table: {0}")]
-    Table(String),
+    /// A steer table whose columns differ in length.
+    #[error("steer table: {times} times but {angles} angles")]
+    TableLengths {
+        /// Times given.
+        times: usize,
+        /// Angles given.
+        angles: usize,
+    },
+    /// A steer table of fewer than two rows.
+    #[error("steer table: needs at least two rows")]
+    TableTooShort,
+    /// Times that do not increase.
+    #[error("steer table: times must increase strictly: row {row} has {time} after {previous}")]
+    TableNotIncreasing {
+        /// 1-based row.
+        row: usize,
+        /// Its time, s.
+        time: f64,
+        /// The previous row's time, s.
+        previous: f64,
+    },
+    /// A table value outside its range (NaN and inf included).
+    #[error("steer table: row {row}: {column} = {value} is outside its valid range {range}")]
+    TableValue {
+        /// 1-based row.
+        row: usize,
+        /// `time_s` or `road_wheel_deg`.
+        column: &'static str,
+        /// The value.
+        value: f64,
+        /// Its valid range.
+        range: Range,
+    },
+    /// A sample interval longer than the run.
+    #[error("manoeuvre.sample_interval_s = {interval} exceeds manoeuvre.duration_s = {duration}")]
+    IntervalExceedsDuration {
+        /// Sample interval, s.
+        interval: f64,
+        /// Duration, s.
+        duration: f64,
+    },
+    /// More samples than a run may record.
+    #[error(
+        "manoeuvre.duration_s / manoeuvre.sample_interval_s = {duration} / {interval} gives {samples:.0} samples, more than the limit of {limit:.0}"
+    )]
+    TooManySamples {
+        /// Duration, s.
+        duration: f64,
+        /// Sample interval, s.
+        interval: f64,
+        /// Samples it would record.
+        samples: f64,
+        /// The limit, [`MAX_SAMPLES`].
+        limit: f64,
+    },
+    /// A parameter of another steering input (a sine-steer parameter with a steer table).
+    #[error("{name} does not apply to a manoeuvre steered by `{kind}`")]
+    NotApplicable {
+        /// Dotted name.
+        name: &'static str,
+        /// The manoeuvre's steering input.
+        kind: &'static str,
+    },
     /// A name that is not a manoeuvre parameter, or not one of the current steer kind.
     #[error("unknown manoeuvre parameter `{name}`{}; valid names: {valid}", .suggestion.map(|s| format!(" (did you mean `{s}`?)")).unwrap_or_default())]
     Unknown {
@@ -96,15 +156,115 @@ pub enum ManoeuvreError {
     },
 }
 
-/// Dotted names of the numeric manoeuvre parameters.
-pub const MANOEUVRE_PARAMETERS: &[&str] = &[
-    "manoeuvre.duration_s",
-    "manoeuvre.sample_interval_s",
-    "manoeuvre.steer.handwheel_amplitude_deg",
-    "manoeuvre.steer.frequency_hz",
-    "manoeuvre.steer.start_s",
-    "manoeuvre.steer.cycles",
+/// One numeric manoeuvre parameter: dotted name, unit, valid range and accessors.
+#[derive(Clone, Copy)]
+pub struct ManoeuvreParam {
+    /// Dotted name as used in study files and `--set`.
+    pub name: &'static str,
+    /// Symbol; `_` starts a subscript.
+    pub symbol: &'static str,
+    /// Unit of the value.
+    pub unit: &'static str,
+    /// What the parameter is.
+    pub description: &'static str,
+    /// Valid values.
+    pub range: Range,
+    /// Reads the value; `None` when the parameter does not apply (a sine-steer parameter of a
+    /// manoeuvre steered by a table).
+    pub get: fn(&Manoeuvre) -> Option<f64>,
+    /// Writes the value; `false` when the parameter does not apply.
+    pub set: fn(&mut Manoeuvre, f64) -> bool,
+}
+
+impl std::fmt::Debug for ManoeuvreParam {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ManoeuvreParam").field("name", &self.name).field("unit", &self.unit).finish()
+    }
+}
+
+/// Most samples a handling run may record (duration / sample interval): the metrics are
+/// reduced from them and a kept time series holds them all in memory.
+pub const MAX_SAMPLES: f64 = 1.0e6;
+
+macro_rules! sine {
+    ($name:literal, $symbol:literal, $unit:literal, $desc:literal, $range:expr, $field:ident) => {
+        ManoeuvreParam {
+            name: $name,
+            symbol: $symbol,
+            unit: $unit,
+            description: $desc,
+            range: $range,
+            get: |m| match &m.steer {
+                Steer::Sine(s) => Some(s.$field),
+                _ => None,
+            },
+            set: |m, v| match &mut m.steer {
+                Steer::Sine(s) => {
+                    s.$field = v;
+                    true
+                }
+                _ => false,
+            },
+        }
+    };
+}
+
+/// Every numeric manoeuvre parameter.
+pub static MANOEUVRE_PARAMETERS: &[ManoeuvreParam] = &[
+    ManoeuvreParam {
+        name: "manoeuvre.duration_s",
+        symbol: "t_end",
+        unit: "s",
+        description: "simulated time",
+        range: Range::new(0.0, false, 3600.0, true),
+        get: |m| Some(m.duration_s),
+        set: |m, v| {
+            m.duration_s = v;
+            true
+        },
+    },
+    ManoeuvreParam {
+        name: "manoeuvre.sample_interval_s",
+        symbol: "Δt_s",
+        unit: "s",
+        description: "sample interval of metrics and time series (at most 1e6 samples per run)",
+        range: Range::new(1e-5, true, 10.0, true),
+        get: |m| Some(m.sample_interval_s),
+        set: |m, v| {
+            m.sample_interval_s = v;
+            true
+        },
+    },
+    sine!(
+        "manoeuvre.steer.handwheel_amplitude_deg",
+        "δ_H",
+        "deg",
+        "sine steer amplitude at the handwheel",
+        Range::new(-1800.0, true, 1800.0, true),
+        handwheel_amplitude_deg
+    ),
+    sine!(
+        "manoeuvre.steer.frequency_hz",
+        "f",
+        "Hz",
+        "sine steer frequency",
+        Range::new(0.0, false, 50.0, true),
+        frequency_hz
+    ),
+    sine!("manoeuvre.steer.start_s", "t_0", "s", "sine steer start", Range::new(0.0, true, 3600.0, true), start_s),
+    sine!("manoeuvre.steer.cycles", "n", "1", "sine steer cycles", Range::new(0.0, false, 1000.0, true), cycles),
 ];
+
+/// Road-wheel angles a steer table may hold, degrees.
+pub const TABLE_ANGLE_RANGE: Range = Range::new(-90.0, true, 90.0, true);
+
+/// Times a steer table may hold, s.
+pub const TABLE_TIME_RANGE: Range = Range::new(0.0, true, 3600.0, true);
+
+/// Looks a manoeuvre parameter up by its dotted name.
+pub fn find_manoeuvre_param(name: &str) -> Option<&'static ManoeuvreParam> {
+    MANOEUVRE_PARAMETERS.iter().find(|p| p.name == name)
+}
 
 impl Manoeuvre {
     /// The paper's manoeuvre with the steering removed (for free responses).
@@ -112,76 +272,84 @@ impl Manoeuvre {
         Self { duration_s, steer: Steer::None, ..Self::default() }
     }
 
-    /// Sets a numeric parameter by dotted name (see [`MANOEUVRE_PARAMETERS`]).
-    pub fn set(&mut self, name: &str, value: f64) -> Result<(), ManoeuvreError> {
-        let slot = match (name, &mut self.steer) {
-            ("manoeuvre.duration_s", _) => &mut self.duration_s,
-            ("manoeuvre.sample_interval_s", _) => &mut self.sample_interval_s,
-            ("manoeuvre.steer.handwheel_amplitude_deg", Steer::Sine(s)) => &mut s.handwheel_amplitude_deg,
-            ("manoeuvre.steer.frequency_hz", Steer::Sine(s)) => &mut s.frequency_hz,
-            ("manoeuvre.steer.start_s", Steer::Sine(s)) => &mut s.start_s,
-            ("manoeuvre.steer.cycles", Steer::Sine(s)) => &mut s.cycles,
-            _ => {
-                let valid: &[&'static str] = if matches!(self.steer, Steer::Sine(_)) {
-                    MANOEUVRE_PARAMETERS
-                } else {
-                    &MANOEUVRE_PARAMETERS[..2]
-                };
-                return Err(ManoeuvreError::Unknown {
-                    name: name.to_string(),
-                    suggestion: nearest(name, valid.iter().copied()),
-                    valid: valid.join(", "),
-                });
-            }
-        };
-        *slot = value;
-        self.validate()
+    /// Short name of the steering input: `sine`, `table` or `none`.
+    pub fn kind(&self) -> &'static str {
+        match self.steer {
+            Steer::Sine(_) => "sine",
+            Steer::Table(_) => "table",
+            Steer::None => "none",
+        }
     }
 
-    /// Checks durations, the sample grid and the steering input.
-    pub fn validate(&self) -> Result<(), ManoeuvreError> {
-        let check = |name, value: f64, range: Range| {
-            if range.contains(value) { Ok(()) } else { Err(ManoeuvreError::OutOfRange { name, value, range }) }
+    /// Sets a numeric parameter by dotted name (see [`MANOEUVRE_PARAMETERS`]), checking the
+    /// value against its own range only; cross-field checks are [`Manoeuvre::validate`]'s, once
+    /// every assignment is made.
+    pub fn set(&mut self, name: &str, value: f64) -> Result<(), ManoeuvreError> {
+        let unknown = |m: &Manoeuvre| {
+            let valid: Vec<&'static str> =
+                MANOEUVRE_PARAMETERS.iter().filter(|p| (p.get)(m).is_some()).map(|p| p.name).collect();
+            ManoeuvreError::Unknown {
+                name: name.to_string(),
+                suggestion: nearest(name, valid.iter().copied()),
+                valid: valid.join(", "),
+            }
         };
-        check("manoeuvre.duration_s", self.duration_s, Range::new(0.0, false, 3600.0, true))?;
-        check("manoeuvre.sample_interval_s", self.sample_interval_s, Range::new(0.0, false, self.duration_s, true))?;
-        match &self.steer {
-            Steer::Sine(s) => {
-                check(
-                    "manoeuvre.steer.handwheel_amplitude_deg",
-                    s.handwheel_amplitude_deg,
-                    Range::new(-3600.0, true, 3600.0, true),
-                )?;
-                check("manoeuvre.steer.frequency_hz", s.frequency_hz, Range::new(0.0, false, 50.0, true))?;
-                check("manoeuvre.steer.start_s", s.start_s, Range::new(0.0, true, f64::INFINITY, false))?;
-                check("manoeuvre.steer.cycles", s.cycles, Range::new(0.0, false, f64::INFINITY, false))?;
+        let Some(spec) = find_manoeuvre_param(name) else { return Err(unknown(self)) };
+        if !spec.range.contains(value) {
+            return Err(ManoeuvreError::OutOfRange { name: spec.name, value, range: spec.range });
+        }
+        if !(spec.set)(self, value) {
+            return Err(ManoeuvreError::NotApplicable { name: spec.name, kind: self.kind() });
+        }
+        Ok(())
+    }
+
+    /// Checks every parameter against its range, then the cross-field rules: the sample
+    /// interval fits the duration, at most [`MAX_SAMPLES`] samples, a well-formed steer table.
+    pub fn validate(&self) -> Result<(), ManoeuvreError> {
+        for spec in MANOEUVRE_PARAMETERS {
+            if let Some(value) = (spec.get)(self)
+                && !spec.range.contains(value)
+            {
+                return Err(ManoeuvreError::OutOfRange { name: spec.name, value, range: spec.range });
             }
-            Steer::Table(t) => {
-                if t.time_s.len() != t.road_wheel_deg.len() {
-                    return Err(ManoeuvreError::Table(format!(
-                        "{} times but {} angles",
-                        t.time_s.len(),
-                        t.road_wheel_deg.len()
-                    )));
-                }
-                if t.time_s.len() < 2 {
-                    return Err(ManoeuvreError::Table("needs at least two points".into()));
-                }
-                if let Some(w) =
-                    t.time_s.windows(2).position(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater))
-                {
-                    return Err(ManoeuvreError::Table(format!(
-                        "times must increase strictly: row {} has {} after {}",
-                        w + 2,
-                        t.time_s[w + 1],
-                        t.time_s[w]
-                    )));
-                }
-                if let Some(i) = t.time_s.iter().chain(&t.road_wheel_deg).position(|v| !v.is_finite()) {
-                    return Err(ManoeuvreError::Table(format!("non-finite value at position {i}")));
+        }
+        if self.sample_interval_s > self.duration_s {
+            return Err(ManoeuvreError::IntervalExceedsDuration {
+                interval: self.sample_interval_s,
+                duration: self.duration_s,
+            });
+        }
+        let samples = self.duration_s / self.sample_interval_s;
+        if samples > MAX_SAMPLES {
+            return Err(ManoeuvreError::TooManySamples {
+                duration: self.duration_s,
+                interval: self.sample_interval_s,
+                samples,
+                limit: MAX_SAMPLES,
+            });
+        }
+        if let Steer::Table(t) = &self.steer {
+            if t.time_s.len() != t.road_wheel_deg.len() {
+                return Err(ManoeuvreError::TableLengths { times: t.time_s.len(), angles: t.road_wheel_deg.len() });
+            }
+            if t.time_s.len() < 2 {
+                return Err(ManoeuvreError::TableTooShort);
+            }
+            let columns =
+                [("time_s", &t.time_s, TABLE_TIME_RANGE), ("road_wheel_deg", &t.road_wheel_deg, TABLE_ANGLE_RANGE)];
+            for (column, values, range) in columns {
+                if let Some(i) = values.iter().position(|&v| !range.contains(v)) {
+                    return Err(ManoeuvreError::TableValue { row: i + 1, column, value: values[i], range });
                 }
             }
-            Steer::None => {}
+            if let Some(w) = t.time_s.windows(2).position(|w| w[1] <= w[0]) {
+                return Err(ManoeuvreError::TableNotIncreasing {
+                    row: w + 2,
+                    time: t.time_s[w + 1],
+                    previous: t.time_s[w],
+                });
+            }
         }
         Ok(())
     }
@@ -300,7 +468,10 @@ mod tests {
             m.validate().unwrap_err().to_string(),
             "steer table: times must increase strictly: row 2 has 0 after 0"
         );
-        assert!(m.set("manoeuvre.steer.cycles", 2.0).is_err());
+        assert_eq!(
+            m.set("manoeuvre.steer.cycles", 2.0).unwrap_err().to_string(),
+            "manoeuvre.steer.cycles does not apply to a manoeuvre steered by `table`"
+        );
         let mut m = Manoeuvre::default();
         assert_eq!(
             m.set("manoeuvre.steer.frequency_hz", -1.0).unwrap_err().to_string(),

@@ -1,4 +1,4 @@
-//! The compiled 10-DOF vehicle and its equations of motion (model-spec §§3–7).
+//! The compiled 10-DOF vehicle and its equations of motion (docs/model.md §§3–7).
 
 use crate::hydraulics::{GasExhausted, Hydraulic, HydraulicState};
 use crate::params::{GRAVITY, ParamError, Params};
@@ -288,7 +288,7 @@ impl Model {
     }
 
     /// Vehicle-frame horizontal force of tyre `i` under load `fz` (N) at lateral velocity `v`
-    /// (m/s) and yaw rate `r` (rad/s): (F_y, F_x, tan α), model-spec §6.
+    /// (m/s) and yaw rate `r` (rad/s): (F_y, F_x, tan α), docs/model.md §6.
     #[inline]
     fn tyre_horizontal(&self, i: usize, fz: f64, v: f64, r: f64, steer: SteerTrig) -> (f64, f64, f64) {
         let (vx, vy) = (self.u - self.y_w[i] * r, v + self.x_w[i] * r);
@@ -303,7 +303,7 @@ impl Model {
         (f_ty * cd, -f_ty * sd, tan_a)
     }
 
-    /// The ideal drive force that holds u constant, N (model-spec §3): from the longitudinal
+    /// The ideal drive force that holds u constant, N (docs/model.md §3): from the longitudinal
     /// balance M(u̇ − v r) + m_s h_os θ̈ − e r² = Σ F_xi + F_drive with u̇ = 0.
     pub fn drive_force(&self, y: &State, dy: &State, steer_rad: f64, fz_front: [f64; 2]) -> f64 {
         let (v, r) = (y[idx::V], y[idx::R]);

@@ -1,4 +1,4 @@
-//! Model parameters: the paper's Tables 1–2 plus the defaults of model-spec §2.
+//! Model parameters: the paper's Tables 1–2 plus the defaults of docs/model.md §2.
 //!
 //! Fields carry their unit in their name and are stored in the units the paper's tables use
 //! (MPa, L, cm²); [`crate::Model::new`] converts them to SI once. Every field has a dotted name
@@ -18,9 +18,9 @@ pub const GRAVITY: f64 = 9.8;
 pub struct Params {
     /// Rigid-body and spring-damper data (paper Table 1).
     pub vehicle: Vehicle,
-    /// Tyre data (model-spec §2, not in the paper).
+    /// Tyre data (docs/model.md §2, not in the paper).
     pub tyre: Tyre,
-    /// Hydraulic subsystem data (paper Table 2, model-spec §5).
+    /// Hydraulic subsystem data (paper Table 2, docs/model.md §5).
     pub hydraulics: Hydraulics,
     /// Constant forward speed u, km/h. Default 50 (paper §3).
     pub speed_kmh: f64,
@@ -72,7 +72,7 @@ pub struct Vehicle {
     pub i_sw: f64,
 }
 
-/// Tyre data: model-spec §2's own defaults (the paper gives none).
+/// Tyre data: docs/model.md §2's own defaults (the paper gives none).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Tyre {
@@ -81,7 +81,7 @@ pub struct Tyre {
     /// Dugoff cornering stiffness of one rear tyre C_α,r, N/rad. Default 60000.
     pub c_alpha_r_n_per_rad: f64,
     /// Dugoff longitudinal stiffness C_x, N. Default 80000. It enters only through the slip
-    /// ratio, which is zero in every manoeuvre (free-rolling wheels, model-spec §3).
+    /// ratio, which is zero in every manoeuvre (free-rolling wheels, docs/model.md §3).
     pub c_x_n: f64,
     /// Road friction coefficient μ0, 1. Default 0.9.
     pub mu0: f64,
@@ -89,7 +89,7 @@ pub struct Tyre {
     pub eps_r_s_per_m: f64,
 }
 
-/// Hydraulic subsystem data: paper Table 2 and model-spec §5.
+/// Hydraulic subsystem data: paper Table 2 and docs/model.md §5.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Hydraulics {
@@ -286,6 +286,8 @@ fn suggestion_text(s: &Option<&'static str>) -> String {
 pub struct ParamSpec {
     /// Dotted name as used in study files and `--set`.
     pub name: &'static str,
+    /// Symbol as the paper and the reports write it; `_` starts a subscript (`p_0`, `ΔA_f`).
+    pub symbol: &'static str,
     /// Unit of the stored value.
     pub unit: &'static str,
     /// What the parameter is.
@@ -308,9 +310,10 @@ impl fmt::Debug for ParamSpec {
 }
 
 macro_rules! field {
-    ($name:literal, $unit:literal, $desc:literal, $range:expr, $($path:ident).+) => {
+    ($name:literal, $symbol:literal, $unit:literal, $desc:literal, $range:expr, $($path:ident).+) => {
         ParamSpec {
             name: $name,
+            symbol: $symbol,
             unit: $unit,
             description: $desc,
             range: $range,
@@ -326,49 +329,71 @@ const NONNEG: Range = Range::NON_NEGATIVE;
 
 /// Every addressable parameter, stored fields first, derived ones last.
 pub static PARAMETERS: &[ParamSpec] = &[
-    field!("vehicle.m_s_kg", "kg", "sprung mass", POS, vehicle.m_s_kg),
-    field!("vehicle.i_xx_kg_m2", "kg m^2", "sprung-mass roll inertia", POS, vehicle.i_xx_kg_m2),
-    field!("vehicle.i_yy_kg_m2", "kg m^2", "sprung-mass pitch inertia", POS, vehicle.i_yy_kg_m2),
-    field!("vehicle.i_zz_kg_m2", "kg m^2", "vehicle yaw inertia", POS, vehicle.i_zz_kg_m2),
-    field!("vehicle.m_uf_kg", "kg", "unsprung mass per front wheel", POS, vehicle.m_uf_kg),
-    field!("vehicle.m_ur_kg", "kg", "unsprung mass per rear wheel", POS, vehicle.m_ur_kg),
-    field!("vehicle.c_sf_n_s_per_m", "N s/m", "front damper", NONNEG, vehicle.c_sf_n_s_per_m),
-    field!("vehicle.c_sr_n_s_per_m", "N s/m", "rear damper", NONNEG, vehicle.c_sr_n_s_per_m),
-    field!("vehicle.k_sf_n_per_m", "N/m", "front spring", POS, vehicle.k_sf_n_per_m),
-    field!("vehicle.k_sr_n_per_m", "N/m", "rear spring", POS, vehicle.k_sr_n_per_m),
-    field!("vehicle.c_tf_n_s_per_m", "N s/m", "front tyre damping", NONNEG, vehicle.c_tf_n_s_per_m),
-    field!("vehicle.c_tr_n_s_per_m", "N s/m", "rear tyre damping", NONNEG, vehicle.c_tr_n_s_per_m),
-    field!("vehicle.k_tf_n_per_m", "N/m", "front tyre stiffness", POS, vehicle.k_tf_n_per_m),
-    field!("vehicle.k_tr_n_per_m", "N/m", "rear tyre stiffness", POS, vehicle.k_tr_n_per_m),
-    field!("vehicle.l_f_m", "m", "CG to front axle", POS, vehicle.l_f_m),
-    field!("vehicle.l_r_m", "m", "CG to rear axle", POS, vehicle.l_r_m),
-    field!("vehicle.t_f_m", "m", "front half-track", POS, vehicle.t_f_m),
-    field!("vehicle.t_r_m", "m", "rear half-track", POS, vehicle.t_r_m),
-    field!("vehicle.h_os_m", "m", "roll/pitch axis depth below the CG", NONNEG, vehicle.h_os_m),
-    field!("vehicle.i_sw", "1", "steering ratio", POS, vehicle.i_sw),
-    field!("speed_kmh", "km/h", "constant forward speed", POS, speed_kmh),
-    field!("tyre.c_alpha_f_n_per_rad", "N/rad", "front cornering stiffness", POS, tyre.c_alpha_f_n_per_rad),
-    field!("tyre.c_alpha_r_n_per_rad", "N/rad", "rear cornering stiffness", POS, tyre.c_alpha_r_n_per_rad),
-    field!("tyre.c_x_n", "N", "longitudinal slip stiffness", POS, tyre.c_x_n),
-    field!("tyre.mu0", "1", "road friction", POS, tyre.mu0),
-    field!("tyre.eps_r_s_per_m", "s/m", "friction speed reduction", NONNEG, tyre.eps_r_s_per_m),
-    field!("hydraulics.p0_mpa", "MPa", "precharge pressure", NONNEG, hydraulics.p0_mpa),
-    field!("hydraulics.v10_l", "L", "gas volume of G1/G2", POS, hydraulics.v10_l),
-    field!("hydraulics.v20_l", "L", "gas volume of G3/G4", POS, hydraulics.v20_l),
-    field!("hydraulics.a_ft_cm2", "cm^2", "front top-chamber area", POS, hydraulics.a_ft_cm2),
-    field!("hydraulics.a_fb_cm2", "cm^2", "front bottom-chamber area", NONNEG, hydraulics.a_fb_cm2),
-    field!("hydraulics.a_rt_cm2", "cm^2", "rear top-chamber area", POS, hydraulics.a_rt_cm2),
-    field!("hydraulics.a_rb_cm2", "cm^2", "rear bottom-chamber area", NONNEG, hydraulics.a_rb_cm2),
-    field!("hydraulics.r_vf_pa_s_per_m3", "Pa s/m^3", "front chamber valves", NONNEG, hydraulics.r_vf_pa_s_per_m3),
-    field!("hydraulics.r_vr_pa_s_per_m3", "Pa s/m^3", "rear chamber valves", NONNEG, hydraulics.r_vr_pa_s_per_m3),
-    field!("hydraulics.r_g1_pa_s_per_m3", "Pa s/m^3", "valve before G1", NONNEG, hydraulics.r_g1_pa_s_per_m3),
-    field!("hydraulics.r_g2_pa_s_per_m3", "Pa s/m^3", "valve before G2", NONNEG, hydraulics.r_g2_pa_s_per_m3),
-    field!("hydraulics.r_g3_pa_s_per_m3", "Pa s/m^3", "valve before G3", NONNEG, hydraulics.r_g3_pa_s_per_m3),
-    field!("hydraulics.r_g4_pa_s_per_m3", "Pa s/m^3", "valve before G4", NONNEG, hydraulics.r_g4_pa_s_per_m3),
-    field!("hydraulics.gamma", "1", "polytropic index", Range::new(1.0, true, 2.0, true), hydraulics.gamma),
-    field!("hydraulics.branch_tau_min_s", "s", "quasi-static DHIS branch below", NONNEG, hydraulics.branch_tau_min_s),
+    field!("vehicle.m_s_kg", "m_s", "kg", "sprung mass", POS, vehicle.m_s_kg),
+    field!("vehicle.i_xx_kg_m2", "I_xx", "kg m^2", "sprung-mass roll inertia", POS, vehicle.i_xx_kg_m2),
+    field!("vehicle.i_yy_kg_m2", "I_yy", "kg m^2", "sprung-mass pitch inertia", POS, vehicle.i_yy_kg_m2),
+    field!("vehicle.i_zz_kg_m2", "I_zz", "kg m^2", "vehicle yaw inertia", POS, vehicle.i_zz_kg_m2),
+    field!("vehicle.m_uf_kg", "m_uf", "kg", "unsprung mass per front wheel", POS, vehicle.m_uf_kg),
+    field!("vehicle.m_ur_kg", "m_ur", "kg", "unsprung mass per rear wheel", POS, vehicle.m_ur_kg),
+    field!("vehicle.c_sf_n_s_per_m", "c_sf", "N s/m", "front damper", NONNEG, vehicle.c_sf_n_s_per_m),
+    field!("vehicle.c_sr_n_s_per_m", "c_sr", "N s/m", "rear damper", NONNEG, vehicle.c_sr_n_s_per_m),
+    field!("vehicle.k_sf_n_per_m", "k_sf", "N/m", "front spring", POS, vehicle.k_sf_n_per_m),
+    field!("vehicle.k_sr_n_per_m", "k_sr", "N/m", "rear spring", POS, vehicle.k_sr_n_per_m),
+    field!("vehicle.c_tf_n_s_per_m", "c_tf", "N s/m", "front tyre damping", NONNEG, vehicle.c_tf_n_s_per_m),
+    field!("vehicle.c_tr_n_s_per_m", "c_tr", "N s/m", "rear tyre damping", NONNEG, vehicle.c_tr_n_s_per_m),
+    field!("vehicle.k_tf_n_per_m", "k_tf", "N/m", "front tyre stiffness", POS, vehicle.k_tf_n_per_m),
+    field!("vehicle.k_tr_n_per_m", "k_tr", "N/m", "rear tyre stiffness", POS, vehicle.k_tr_n_per_m),
+    field!("vehicle.l_f_m", "l_f", "m", "CG to front axle", POS, vehicle.l_f_m),
+    field!("vehicle.l_r_m", "l_r", "m", "CG to rear axle", POS, vehicle.l_r_m),
+    field!("vehicle.t_f_m", "t_f", "m", "front half-track", POS, vehicle.t_f_m),
+    field!("vehicle.t_r_m", "t_r", "m", "rear half-track", POS, vehicle.t_r_m),
+    field!("vehicle.h_os_m", "h_os", "m", "roll/pitch axis depth below the CG", NONNEG, vehicle.h_os_m),
+    field!("vehicle.i_sw", "i_sw", "1", "steering ratio", POS, vehicle.i_sw),
+    field!("speed_kmh", "u", "km/h", "constant forward speed", POS, speed_kmh),
+    field!("tyre.c_alpha_f_n_per_rad", "C_αf", "N/rad", "front cornering stiffness", POS, tyre.c_alpha_f_n_per_rad),
+    field!("tyre.c_alpha_r_n_per_rad", "C_αr", "N/rad", "rear cornering stiffness", POS, tyre.c_alpha_r_n_per_rad),
+    field!("tyre.c_x_n", "C_x", "N", "longitudinal slip stiffness", POS, tyre.c_x_n),
+    field!("tyre.mu0", "μ_0", "1", "road friction", POS, tyre.mu0),
+    field!("tyre.eps_r_s_per_m", "ε_r", "s/m", "friction speed reduction", NONNEG, tyre.eps_r_s_per_m),
+    field!("hydraulics.p0_mpa", "p_0", "MPa", "precharge pressure", NONNEG, hydraulics.p0_mpa),
+    field!("hydraulics.v10_l", "V_10", "L", "gas volume of G1/G2", POS, hydraulics.v10_l),
+    field!("hydraulics.v20_l", "V_20", "L", "gas volume of G3/G4", POS, hydraulics.v20_l),
+    field!("hydraulics.a_ft_cm2", "A_ft", "cm^2", "front top-chamber area", POS, hydraulics.a_ft_cm2),
+    field!("hydraulics.a_fb_cm2", "A_fb", "cm^2", "front bottom-chamber area", NONNEG, hydraulics.a_fb_cm2),
+    field!("hydraulics.a_rt_cm2", "A_rt", "cm^2", "rear top-chamber area", POS, hydraulics.a_rt_cm2),
+    field!("hydraulics.a_rb_cm2", "A_rb", "cm^2", "rear bottom-chamber area", NONNEG, hydraulics.a_rb_cm2),
+    field!(
+        "hydraulics.r_vf_pa_s_per_m3",
+        "R_vf",
+        "Pa s/m^3",
+        "front chamber valves",
+        NONNEG,
+        hydraulics.r_vf_pa_s_per_m3
+    ),
+    field!(
+        "hydraulics.r_vr_pa_s_per_m3",
+        "R_vr",
+        "Pa s/m^3",
+        "rear chamber valves",
+        NONNEG,
+        hydraulics.r_vr_pa_s_per_m3
+    ),
+    field!("hydraulics.r_g1_pa_s_per_m3", "R_g1", "Pa s/m^3", "valve before G1", NONNEG, hydraulics.r_g1_pa_s_per_m3),
+    field!("hydraulics.r_g2_pa_s_per_m3", "R_g2", "Pa s/m^3", "valve before G2", NONNEG, hydraulics.r_g2_pa_s_per_m3),
+    field!("hydraulics.r_g3_pa_s_per_m3", "R_g3", "Pa s/m^3", "valve before G3", NONNEG, hydraulics.r_g3_pa_s_per_m3),
+    field!("hydraulics.r_g4_pa_s_per_m3", "R_g4", "Pa s/m^3", "valve before G4", NONNEG, hydraulics.r_g4_pa_s_per_m3),
+    field!("hydraulics.gamma", "γ", "1", "polytropic index", Range::new(1.0, true, 2.0, true), hydraulics.gamma),
+    field!(
+        "hydraulics.branch_tau_min_s",
+        "τ_b,min",
+        "s",
+        "quasi-static DHIS branch below",
+        NONNEG,
+        hydraulics.branch_tau_min_s
+    ),
     ParamSpec {
         name: "hydraulics.delta_a_f_cm2",
+        symbol: "ΔA_f",
         unit: "cm^2",
         description: "front area difference A_ft - A_fb (sets both at constant lambda_a_f)",
         range: POS,
@@ -381,6 +406,7 @@ pub static PARAMETERS: &[ParamSpec] = &[
     },
     ParamSpec {
         name: "hydraulics.lambda_a_f",
+        symbol: "λ_Af",
         unit: "1",
         description: "front area ratio A_fb / A_ft (sets both at constant delta_a_f)",
         range: Range::UNIT_OPEN,
@@ -393,6 +419,7 @@ pub static PARAMETERS: &[ParamSpec] = &[
     },
     ParamSpec {
         name: "hydraulics.r_g12_pa_s_per_m3",
+        symbol: "R_g1/R_g2",
         unit: "Pa s/m^3",
         description: "R_g1 and R_g2 together (Table 3's R_g1/R_g2)",
         range: NONNEG,
@@ -405,8 +432,29 @@ pub static PARAMETERS: &[ParamSpec] = &[
     },
 ];
 
+/// One parameter of the paper's Table 3 and the range it is swept over.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Table3Entry {
+    /// Dotted parameter name (a [`PARAMETERS`] entry).
+    pub name: &'static str,
+    /// Lower end of the paper's range, in the parameter's unit.
+    pub from: f64,
+    /// Upper end of the paper's range.
+    pub to: f64,
+}
+
+/// Table 3 of the paper: the four DHIS parameters the sensitivity studies sweep, in the paper's
+/// order, with their ranges (docs/model.md §10). A ΔA_f sweep holds λ_Af at its baseline and the
+/// reverse (§2).
+pub const TABLE3: [Table3Entry; 4] = [
+    Table3Entry { name: "hydraulics.p0_mpa", from: 0.0, to: 4.0 },
+    Table3Entry { name: "hydraulics.delta_a_f_cm2", from: 1.0, to: 13.0 },
+    Table3Entry { name: "hydraulics.lambda_a_f", from: 0.1, to: 0.8 },
+    Table3Entry { name: "hydraulics.r_g12_pa_s_per_m3", from: 0.0, to: 4.6e8 },
+];
+
 impl Hydraulics {
-    /// Sets the front areas from ΔA_f (cm²) and λ_Af (model-spec §2):
+    /// Sets the front areas from ΔA_f (cm²) and λ_Af (docs/model.md §2):
     /// A_ft = ΔA_f / (1 − λ_Af), A_fb = λ_Af A_ft.
     pub fn set_front_areas(&mut self, delta_cm2: f64, lambda: f64) {
         self.a_ft_cm2 = delta_cm2 / (1.0 - lambda);
@@ -423,29 +471,7 @@ pub fn find_param(name: &str) -> Result<&'static ParamSpec, ParamError> {
     })
 }
 
-/// The candidate closest to `name` by edit distance, if it is plausibly a typo of it.
-pub fn nearest(name: &str, candidates: impl Iterator<Item = &'static str>) -> Option<&'static str> {
-    candidates
-        .map(|c| (edit_distance(name, c), c))
-        .min_by_key(|(d, _)| *d)
-        .filter(|(d, c)| *d <= (c.len() / 3).max(2))
-        .map(|(_, c)| c)
-}
-
-fn edit_distance(a: &str, b: &str) -> usize {
-    let b: Vec<char> = b.chars().collect();
-    let mut row: Vec<usize> = (0..=b.len()).collect();
-    for (i, ca) in a.chars().enumerate() {
-        let mut prev = row[0];
-        row[0] = i + 1;
-        for (j, &cb) in b.iter().enumerate() {
-            let cur = row[j + 1];
-            row[j + 1] = (prev + usize::from(ca != cb)).min(row[j] + 1).min(cur + 1);
-            prev = cur;
-        }
-    }
-    row[b.len()]
-}
+pub use crate::registry::nearest;
 
 impl Params {
     /// Reads a parameter by dotted name.

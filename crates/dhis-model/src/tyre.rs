@@ -1,4 +1,4 @@
-//! Tyre forces (model-spec §6).
+//! Tyre forces (docs/model.md §6).
 
 /// Vertical tyre force, N: F_z0 − k_t (z_u − z_g) − c_t (ż_u − ż_g), clamped at zero.
 /// Returns the force and whether the wheel has lifted (the unclamped force was negative).

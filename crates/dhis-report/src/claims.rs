@@ -3,8 +3,10 @@
 //! time: a curve *falls* when it ends lower than it starts and no step between neighbouring
 //! points rises by more than [`STEP_TOLERANCE`] of its spread.
 
+use dhis_study::schema::metric;
+
 use crate::ReportError;
-use crate::labels::{MODES, TABLE3_LABELS};
+use crate::labels::{MODES, table3};
 use crate::results::{Curve, Results};
 
 /// A step against the trend smaller than this fraction of the curve's spread is flat, not a
@@ -19,6 +21,11 @@ pub const NEGLIGIBLE: f64 = 0.02;
 
 /// "Flattens" (Fig 7a): the mean slope over 8–13 cm² below this fraction of that over 1–8 cm².
 pub const FLATTENS: f64 = 0.5;
+
+/// The two ΔA_f windows of "φ_a flattens as ΔA_f rises" (Fig 7a): the mean slope over
+/// [start, knee] against [knee, end], cm². The knee at 8 cm² splits Table 3's 1–13 cm² range
+/// where the paper's curve visibly bends.
+pub const DELTA_A_F_WINDOWS_CM2: [f64; 3] = [1.0, 8.0, 13.0];
 
 /// One claim of the paper and what dhis measured.
 #[derive(Clone, Debug, PartialEq)]
@@ -78,7 +85,7 @@ const HYDRAULIC: [&str; 2] = ["S-II", "S-III"];
 
 /// The dotted name of a Table 3 parameter from its symbol.
 fn param_named(symbol: &str) -> &'static str {
-    TABLE3_LABELS.iter().find(|p| p.symbol == symbol).map(|p| p.name).unwrap_or_else(|| panic!("no parameter {symbol}"))
+    table3().iter().find(|p| p.symbol == symbol).map(|p| p.name).unwrap_or_else(|| panic!("no parameter {symbol}"))
 }
 
 struct Checker<'a> {
@@ -121,11 +128,11 @@ impl Checker<'_> {
         (study, axis, mode): (&str, &str, &str),
         only: &[&str],
     ) -> Result<(), ReportError> {
-        let label = TABLE3_LABELS.iter().find(|p| p.name == axis).expect("a Table 3 parameter");
+        let label = table3().into_iter().find(|p| p.name == axis).expect("a Table 3 parameter");
         let mut parts = Vec::new();
         let mut holds = true;
         for s in only {
-            let c = self.r.curve(study, axis, s, Some(mode), "sigma_aw_m_s2")?;
+            let c = self.r.curve(study, axis, s, Some(mode), metric::SIGMA_AW)?;
             let i = (0..c.len()).min_by(|&a, &b| c[a].1.total_cmp(&c[b].1)).expect("a non-empty curve");
             let interior = i > 0 && i + 1 < c.len();
             holds &= interior;
@@ -151,14 +158,12 @@ impl Checker<'_> {
         metric: &str,
         largest: bool,
     ) -> Result<(&'static str, f64, Vec<f64>), ReportError> {
-        let gs: Vec<f64> = TABLE3_LABELS
-            .iter()
-            .map(|p| self.r.g(study, suspension, mode, metric, p.name))
-            .collect::<Result<_, _>>()?;
+        let gs: Vec<f64> =
+            table3().iter().map(|p| self.r.g(study, suspension, mode, metric, p.name)).collect::<Result<_, _>>()?;
         let pick = (0..gs.len())
             .reduce(|a, b| if (largest && gs[b] > gs[a]) || (!largest && gs[b] < gs[a]) { b } else { a })
             .expect("four parameters");
-        Ok((TABLE3_LABELS[pick].symbol, gs[pick], gs))
+        Ok((table3()[pick].symbol, gs[pick], gs))
     }
 
     /// "`want` has the largest/smallest g(metric) of the four" for each listed (metric, mode)
@@ -195,21 +200,21 @@ impl Checker<'_> {
 /// Evaluates every claim against the results.
 pub fn check_claims(r: &Results) -> Result<Vec<Claim>, ReportError> {
     let mut k = Checker { r, out: Vec::new() };
-    let [p0, daf, laf, rg] = TABLE3_LABELS.map(|p| p.name);
+    let [p0, daf, laf, rg] = table3().map(|p| p.name);
 
     // Section 4.1, Figure 5: the three suspensions at the defaults.
     // S-I, S-II, S-III at the defaults.
     let defaults = |metric| -> Result<Vec<f64>, ReportError> {
         ["S-I", "S-II", "S-III"].iter().map(|s| r.baseline("fig05", s, metric)).collect()
     };
-    let phi = defaults("roll_amplitude_deg")?;
+    let phi = defaults(metric::ROLL_AMPLITUDE)?;
     k.push(
         "Fig 5a, §4.1",
         "At the defaults the roll amplitude orders S-I > S-III > S-II (DHIS stiffens roll less than HIS)",
         format!("φ_a: S-I {} deg, S-III {} deg, S-II {} deg", num(phi[0]), num(phi[2]), num(phi[1])),
         phi[0] > phi[2] && phi[2] > phi[1],
     );
-    let f = defaults("ftz1_amplitude_n")?;
+    let f = defaults(metric::FTZ1_AMPLITUDE)?;
     k.push(
         "Fig 5b, §4.1",
         "Both hydraulic systems reduce the left-front tyre-force amplitude F_tz1a below S-I",
@@ -221,13 +226,13 @@ pub fn check_claims(r: &Results) -> Result<Vec<Claim>, ReportError> {
     k.trend(
         "Fig 6a, §4.1.1",
         "φ_a falls as p0 rises",
-        ("fig06", p0, None, "roll_amplitude_deg", "deg"),
+        ("fig06", p0, None, metric::ROLL_AMPLITUDE, "deg"),
         false,
         &HYDRAULIC,
     )?;
     let mut parts = Vec::new();
     let mut holds = true;
-    for (metric, symbol, unit) in [("roll_amplitude_deg", "φ_a", "deg"), ("ftz1_amplitude_n", "F_tz1a", "N")] {
+    for (metric, symbol, unit) in [(metric::ROLL_AMPLITUDE, "φ_a", "deg"), (metric::FTZ1_AMPLITUDE, "F_tz1a", "N")] {
         let (c2, c3) = (r.curve("fig06", p0, "S-II", None, metric)?, r.curve("fig06", p0, "S-III", None, metric)?);
         let above = c2.iter().zip(&c3).filter(|(a, b)| b.1 > a.1).count();
         holds &= above == c2.len();
@@ -242,16 +247,17 @@ pub fn check_claims(r: &Results) -> Result<Vec<Claim>, ReportError> {
     k.trend(
         "Fig 7a, §4.1.2",
         "φ_a falls as ΔA_f rises",
-        ("fig07", daf, None, "roll_amplitude_deg", "deg"),
+        ("fig07", daf, None, metric::ROLL_AMPLITUDE, "deg"),
         false,
         &HYDRAULIC,
     )?;
     let mut parts = Vec::new();
     let mut holds = true;
     for s in HYDRAULIC {
-        let c = r.curve("fig07", daf, s, None, "roll_amplitude_deg")?;
-        let early = (at(&c, 8.0) - at(&c, 1.0)).abs() / 7.0;
-        let late = (at(&c, 13.0) - at(&c, 8.0)).abs() / 5.0;
+        let c = r.curve("fig07", daf, s, None, metric::ROLL_AMPLITUDE)?;
+        let [start, knee, end] = DELTA_A_F_WINDOWS_CM2;
+        let early = (at(&c, knee) - at(&c, start)).abs() / (knee - start);
+        let late = (at(&c, end) - at(&c, knee)).abs() / (end - knee);
         holds &= late < FLATTENS * early;
         parts.push(format!(
             "{s}: mean |slope| {} deg/cm² over 8–13 vs {} over 1–8 (ratio {})",
@@ -269,21 +275,21 @@ pub fn check_claims(r: &Results) -> Result<Vec<Claim>, ReportError> {
     k.trend(
         "Fig 7b, §4.1.2",
         "F_tz1a rises with ΔA_f",
-        ("fig07", daf, None, "ftz1_amplitude_n", "N"),
+        ("fig07", daf, None, metric::FTZ1_AMPLITUDE, "N"),
         true,
         &HYDRAULIC,
     )?;
     k.trend(
         "Fig 8a, §4.1.3",
         "φ_a falls as λ_Af rises",
-        ("fig08", laf, None, "roll_amplitude_deg", "deg"),
+        ("fig08", laf, None, metric::ROLL_AMPLITUDE, "deg"),
         false,
         &HYDRAULIC,
     )?;
     k.trend(
         "Fig 8b, §4.1.3",
         "F_tz1a rises with λ_Af",
-        ("fig08", laf, None, "ftz1_amplitude_n", "N"),
+        ("fig08", laf, None, metric::FTZ1_AMPLITUDE, "N"),
         true,
         &HYDRAULIC,
     )?;
@@ -291,7 +297,7 @@ pub fn check_claims(r: &Results) -> Result<Vec<Claim>, ReportError> {
         "Figs 9–10, §4.1.4",
         "R_g1/R_g2 barely affects handling: it has the smallest g(x) of the four parameters for φ_a and F_tz1a",
         "fig10",
-        &[("roll_amplitude_deg", None, "φ_a"), ("ftz1_amplitude_n", None, "F_tz1a")],
+        &[(metric::ROLL_AMPLITUDE, None, "φ_a"), (metric::FTZ1_AMPLITUDE, None, "F_tz1a")],
         "R_g1/R_g2",
         false,
     )?;
@@ -299,18 +305,18 @@ pub fn check_claims(r: &Results) -> Result<Vec<Claim>, ReportError> {
         "Fig 10, §4.1; §5 (3)",
         "ΔA_f has the largest g(x) of the four parameters for handling (φ_a and F_tz1a)",
         "fig10",
-        &[("roll_amplitude_deg", None, "φ_a"), ("ftz1_amplitude_n", None, "F_tz1a")],
+        &[(metric::ROLL_AMPLITUDE, None, "φ_a"), (metric::FTZ1_AMPLITUDE, None, "F_tz1a")],
         "ΔA_f",
         true,
     )?;
 
     // Section 4.2, Figures 11–13 (road class C, 50 km/h).
-    let ride = |study, axis, mode| (study, axis, Some(mode), "sigma_aw_m_s2", "m/s²");
+    let ride = |study, axis, mode| (study, axis, Some(mode), metric::SIGMA_AW, "m/s²");
     let mut parts = Vec::new();
     let mut holds = true;
     let mut rel = [0.0; 2];
     for (j, s) in HYDRAULIC.into_iter().enumerate() {
-        let c = r.curve("fig11", p0, s, Some("bounce"), "sigma_aw_m_s2")?;
+        let c = r.curve("fig11", p0, s, Some("bounce"), metric::SIGMA_AW)?;
         rel[j] = (c.last().unwrap().1 - c[0].1) / c[0].1;
         let ok = rises(&c) && rel[j] < SLIGHT;
         holds &= ok;
@@ -325,7 +331,7 @@ pub fn check_claims(r: &Results) -> Result<Vec<Claim>, ReportError> {
     let mut parts = Vec::new();
     let mut holds = true;
     for (j, s) in HYDRAULIC.into_iter().enumerate() {
-        let c = r.curve("fig11", daf, s, Some("bounce"), "sigma_aw_m_s2")?;
+        let c = r.curve("fig11", daf, s, Some("bounce"), metric::SIGMA_AW)?;
         let d = (c.last().unwrap().1 - c[0].1) / c[0].1;
         let ok = rises(&c) && d > rel[j];
         holds &= ok;
@@ -350,8 +356,8 @@ pub fn check_claims(r: &Results) -> Result<Vec<Claim>, ReportError> {
         &HYDRAULIC,
     )?;
     let (c2, c3) = (
-        r.curve("fig11", p0, "S-II", Some("roll"), "sigma_aw_m_s2")?,
-        r.curve("fig11", p0, "S-III", Some("roll"), "sigma_aw_m_s2")?,
+        r.curve("fig11", p0, "S-II", Some("roll"), metric::SIGMA_AW)?,
+        r.curve("fig11", p0, "S-III", Some("roll"), metric::SIGMA_AW)?,
     );
     let below = c2.iter().zip(&c3).filter(|(a, b)| b.1 < a.1).count();
     let worst = c2
@@ -373,7 +379,7 @@ pub fn check_claims(r: &Results) -> Result<Vec<Claim>, ReportError> {
     let mut parts = Vec::new();
     let mut holds = true;
     for s in HYDRAULIC {
-        let c = r.curve("fig11", p0, s, Some("pitch"), "sigma_aw_m_s2")?;
+        let c = r.curve("fig11", p0, s, Some("pitch"), metric::SIGMA_AW)?;
         let rel = spread(&c) / c[0].1;
         holds &= rel < NEGLIGIBLE;
         parts.push(format!("{s}: spread {} % of σ_aw at p0 = 0", num(100.0 * rel)));
@@ -407,7 +413,7 @@ pub fn check_claims(r: &Results) -> Result<Vec<Claim>, ReportError> {
         "Fig 13b, §4.2; §5 (3)",
         "Pure roll: ΔA_f has the largest g(σ_aw) of the four parameters",
         "fig13",
-        &[("sigma_aw_m_s2", Some("roll"), "σ_aw")],
+        &[(metric::SIGMA_AW, Some("roll"), "σ_aw")],
         "ΔA_f",
         true,
     )?;
@@ -415,10 +421,10 @@ pub fn check_claims(r: &Results) -> Result<Vec<Claim>, ReportError> {
     let mut total = 0;
     let mut exceptions = Vec::new();
     for mode in MODES {
-        for p in TABLE3_LABELS {
+        for p in table3() {
             let (g2, g3) = (
-                r.g("fig13", "S-II", Some(mode), "sigma_aw_m_s2", p.name)?,
-                r.g("fig13", "S-III", Some(mode), "sigma_aw_m_s2", p.name)?,
+                r.g("fig13", "S-II", Some(mode), metric::SIGMA_AW, p.name)?,
+                r.g("fig13", "S-III", Some(mode), metric::SIGMA_AW, p.name)?,
             );
             total += 1;
             if g3 < g2 {

@@ -11,8 +11,10 @@ use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
+use dhis_study::schema::{col, metric, signal};
+
 use crate::ReportError;
-use crate::labels::{self, MODES, TABLE3_LABELS};
+use crate::labels::{self, MODES, table3};
 use crate::results::{Curve, Results};
 
 /// Image format of a figure file.
@@ -122,16 +124,16 @@ fn legend_name(label: &str) -> String {
 pub fn paper_figures(r: &Results) -> Result<Vec<Figure>, ReportError> {
     let mut out = vec![fig05(r)?];
     for (id, study, axis) in [
-        ("fig06", "fig06", TABLE3_LABELS[0]),
-        ("fig07", "fig07", TABLE3_LABELS[1]),
-        ("fig08", "fig08", TABLE3_LABELS[2]),
-        ("fig09", "fig09", TABLE3_LABELS[3]),
+        ("fig06", "fig06", table3()[0]),
+        ("fig07", "fig07", table3()[1]),
+        ("fig08", "fig08", table3()[2]),
+        ("fig09", "fig09", table3()[3]),
     ] {
         out.push(handling_sweep(r, id, study, axis)?);
     }
     out.push(fig10(r)?);
-    out.push(ride_sweep(r, "fig11", [TABLE3_LABELS[0], TABLE3_LABELS[1]])?);
-    out.push(ride_sweep(r, "fig12", [TABLE3_LABELS[2], TABLE3_LABELS[3]])?);
+    out.push(ride_sweep(r, "fig11", [table3()[0], table3()[1]])?);
+    out.push(ride_sweep(r, "fig12", [table3()[2], table3()[3]])?);
     out.push(fig13(r)?);
     Ok(out)
 }
@@ -143,7 +145,7 @@ fn letter(i: usize) -> char {
 fn fig05(r: &Results) -> Result<Figure, ReportError> {
     let mut panels = Vec::new();
     for (i, (column, what)) in
-        [("roll_deg", "roll angle of the sprung mass"), ("ftz1_n", "left-front vertical tyre force")]
+        [(signal::ROLL, "roll angle of the sprung mass"), (signal::FTZ1, "left-front vertical tyre force")]
             .into_iter()
             .enumerate()
     {
@@ -153,8 +155,8 @@ fn fig05(r: &Results) -> Result<Figure, ReportError> {
             .collect::<Result<Vec<_>, ReportError>>()?;
         panels.push(Panel {
             title: format!("({}) {what}", letter(i)),
-            x_label: labels::metric("t_s").to_string(),
-            y_label: labels::metric(column).to_string(),
+            x_label: labels::metric_axis(col::T).to_string(),
+            y_label: labels::metric_axis(column).to_string(),
             content: Content::Lines(series),
         });
     }
@@ -182,8 +184,8 @@ fn sweep_series(
 fn handling_sweep(r: &Results, id: &'static str, study: &str, axis: labels::ParamLabel) -> Result<Figure, ReportError> {
     let mut panels = Vec::new();
     for (i, (metric, what)) in [
-        ("roll_amplitude_deg", "roll angle of the sprung mass"),
-        ("ftz1_amplitude_n", "left-front vertical tyre force"),
+        (metric::ROLL_AMPLITUDE, "roll angle of the sprung mass"),
+        (metric::FTZ1_AMPLITUDE, "left-front vertical tyre force"),
     ]
     .into_iter()
     .enumerate()
@@ -191,7 +193,7 @@ fn handling_sweep(r: &Results, id: &'static str, study: &str, axis: labels::Para
         panels.push(Panel {
             title: format!("({}) {what}", letter(i)),
             x_label: axis.axis(),
-            y_label: labels::metric(metric).to_string(),
+            y_label: labels::metric_axis(metric).to_string(),
             content: Content::Lines(sweep_series(r, study, axis, None, metric)?),
         });
     }
@@ -211,8 +213,8 @@ fn ride_sweep(r: &Results, id: &'static str, axes: [labels::ParamLabel; 2]) -> R
             panels.push(Panel {
                 title: format!("({}) pure {mode}", letter(panels.len())),
                 x_label: axis.axis(),
-                y_label: labels::metric("sigma_aw_m_s2").to_string(),
-                content: Content::Lines(sweep_series(r, id, axis, Some(mode), "sigma_aw_m_s2")?),
+                y_label: labels::metric_axis(metric::SIGMA_AW).to_string(),
+                content: Content::Lines(sweep_series(r, id, axis, Some(mode), metric::SIGMA_AW)?),
             });
         }
     }
@@ -231,16 +233,16 @@ fn g_bars(r: &Results, study: &str, mode: Option<&str>, metric: &str) -> Result<
     let groups = ["S-II", "S-III"]
         .into_iter()
         .map(|s| {
-            let values = TABLE3_LABELS.iter().map(|p| r.g(study, s, mode, metric, p.name)).collect::<Result<_, _>>()?;
+            let values = table3().iter().map(|p| r.g(study, s, mode, metric, p.name)).collect::<Result<_, _>>()?;
             Ok(BarGroup { label: s.to_string(), values })
         })
         .collect::<Result<Vec<_>, ReportError>>()?;
-    Ok(Content::Bars { categories: TABLE3_LABELS.iter().map(|p| p.symbol.to_string()).collect(), groups })
+    Ok(Content::Bars { categories: table3().iter().map(|p| p.symbol.to_string()).collect(), groups })
 }
 
 fn fig10(r: &Results) -> Result<Figure, ReportError> {
     let mut panels = Vec::new();
-    for (i, metric) in ["roll_amplitude_deg", "ftz1_amplitude_n"].into_iter().enumerate() {
+    for (i, metric) in [metric::ROLL_AMPLITUDE, metric::FTZ1_AMPLITUDE].into_iter().enumerate() {
         panels.push(Panel {
             title: format!("({}) g({})", letter(i), labels::metric_symbol(metric)),
             x_label: "parameter swept over its Table 3 range".into(),
@@ -263,7 +265,7 @@ fn fig13(r: &Results) -> Result<Figure, ReportError> {
             title: format!("({}) pure {mode}", letter(i)),
             x_label: "parameter swept over its Table 3 range".into(),
             y_label: "g(σ_aw) (m/s²)".into(),
-            content: g_bars(r, "fig13", Some(mode), "sigma_aw_m_s2")?,
+            content: g_bars(r, "fig13", Some(mode), metric::SIGMA_AW)?,
         });
     }
     Ok(Figure { id: "fig13", title: "Figure 13: ride sensitivity g(σ_aw)".into(), grid: (1, 3), panels })

@@ -1,12 +1,16 @@
-//! How quantities are named on axes and in tables: symbol and unit, and the scale a parameter is
-//! shown in so tick labels stay short.
+//! How quantities are named on axes and in tables. Symbols and units come from the parameter
+//! registry and the result schema; this module only chooses how they are shown (display units,
+//! the scale a parameter is shown in so tick labels stay short).
+
+use dhis_model::{TABLE3, registry};
+use dhis_study::schema::{self, metric, signal};
 
 /// Display of one Table 3 parameter.
 #[derive(Clone, Copy, Debug)]
 pub struct ParamLabel {
     /// Dotted name, also the runs.parquet column (`hydraulics.p0_mpa`).
     pub name: &'static str,
-    /// Symbol as the paper writes it.
+    /// Symbol as the paper writes it (`_` starts a subscript).
     pub symbol: &'static str,
     /// Unit as shown, including the display scale.
     pub unit: &'static str,
@@ -21,51 +25,54 @@ impl ParamLabel {
     }
 }
 
-/// The four Table 3 parameters, in the paper's order.
-pub const TABLE3_LABELS: [ParamLabel; 4] = [
-    ParamLabel { name: "hydraulics.p0_mpa", symbol: "p_0", unit: "MPa", scale: 1.0 },
-    ParamLabel { name: "hydraulics.delta_a_f_cm2", symbol: "ΔA_f", unit: "cm²", scale: 1.0 },
-    ParamLabel { name: "hydraulics.lambda_a_f", symbol: "λ_Af", unit: "–", scale: 1.0 },
-    ParamLabel { name: "hydraulics.r_g12_pa_s_per_m3", symbol: "R_g1/R_g2", unit: "10⁸ Pa·s/m³", scale: 1e-8 },
-];
-
-/// The label of a Table 3 parameter; panics on any other name, which would be a bug in the
-/// figure list rather than bad input.
-pub fn param(name: &str) -> ParamLabel {
-    *TABLE3_LABELS.iter().find(|p| p.name == name).unwrap_or_else(|| panic!("no label for parameter {name}"))
+/// A schema unit as a person reads it.
+pub fn display_unit(unit: &'static str) -> &'static str {
+    match unit {
+        "cm^2" => "cm²",
+        "m/s^2" => "m/s²",
+        "rad/s^2" => "rad/s²",
+        "Pa s/m^3" => "Pa·s/m³",
+        "kg m^2" => "kg·m²",
+        "N s/m" => "N·s/m",
+        "m^3" => "m³",
+        "1" => "–",
+        other => other,
+    }
 }
 
-/// Axis title of a metric column.
-pub fn metric(column: &str) -> &'static str {
-    match column {
-        "roll_amplitude_deg" => "roll amplitude φ_a (deg)",
-        "ftz1_amplitude_n" => "tyre-force amplitude F_tz1a (N)",
-        "sigma_aw_m_s2" => "weighted rms acceleration σ_aw (m/s²)",
-        "roll_deg" => "roll angle φ (deg)",
-        "ftz1_n" => "left-front tyre force F_tz1 (N)",
-        "t_s" => "time (s)",
-        _ => panic!("no label for metric {column}"),
-    }
+/// The four Table 3 parameters, in the paper's order.
+pub fn table3() -> [ParamLabel; 4] {
+    TABLE3.map(|t| {
+        let (symbol, unit) = registry::find(t.name).map_or((t.name, ""), |p| (p.symbol(), p.unit()));
+        // Valve coefficients span 0–4.6e8: shown in units of 10⁸ so ticks read 0, 1, 2, …
+        let (unit, scale) = if unit == "Pa s/m^3" { ("10⁸ Pa·s/m³", 1e-8) } else { (display_unit(unit), 1.0) };
+        ParamLabel { name: t.name, symbol, unit, scale }
+    })
+}
+
+/// Axis title of a metric or time-series column.
+pub fn metric_axis(column: &str) -> String {
+    let word = match column {
+        metric::ROLL_AMPLITUDE => "roll amplitude",
+        metric::FTZ1_AMPLITUDE => "tyre-force amplitude",
+        metric::SIGMA_AW => "weighted rms acceleration",
+        signal::ROLL => return "roll angle φ (deg)".to_string(),
+        signal::FTZ1 => return "left-front tyre force F_tz1 (N)".to_string(),
+        signal::STEER => return "road-wheel steer angle δ (deg)".to_string(),
+        schema::col::T => return "time (s)".to_string(),
+        _ => "",
+    };
+    format!("{word} {} ({})", metric_symbol(column), metric_unit(column)).trim_start().to_string()
 }
 
 /// Short symbol of a metric, for tables and claims.
 pub fn metric_symbol(column: &str) -> &'static str {
-    match column {
-        "roll_amplitude_deg" => "φ_a",
-        "ftz1_amplitude_n" => "F_tz1a",
-        "sigma_aw_m_s2" => "σ_aw",
-        _ => panic!("no symbol for metric {column}"),
-    }
+    schema::find_metric(column).map_or("?", |m| m.symbol)
 }
 
 /// Unit of a metric as shown in tables.
 pub fn metric_unit(column: &str) -> &'static str {
-    match column {
-        "roll_amplitude_deg" => "deg",
-        "ftz1_amplitude_n" => "N",
-        "sigma_aw_m_s2" => "m/s²",
-        _ => panic!("no unit for metric {column}"),
-    }
+    schema::find_metric(column).map_or("", |m| display_unit(m.unit))
 }
 
 /// The suspensions the paper compares, in its order, with their long names.

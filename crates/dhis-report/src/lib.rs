@@ -6,7 +6,6 @@
 
 pub mod claims;
 pub mod figures;
-pub mod frame;
 pub mod labels;
 pub mod report;
 pub mod results;
@@ -24,33 +23,21 @@ pub use results::Results;
 #[derive(Debug, Error)]
 pub enum ReportError {
     /// File-system failure on `path`.
-    #[error("{path}: {source}")]
+    #[error("{}: {source}", .path.display())]
     Io {
         /// File concerned.
         path: PathBuf,
         /// Cause.
         source: std::io::Error,
     },
-    /// A result file that is not readable Parquet.
-    #[error("{path}: not a readable Parquet file: {message}")]
-    Parquet {
-        /// File concerned.
-        path: PathBuf,
-        /// The reader's explanation.
-        message: String,
-    },
-    /// A result folder written by another tool or another version of dhis.
-    #[error("{path}: column `{column}` ({expected}) is missing")]
-    Column {
-        /// File concerned.
-        path: PathBuf,
-        /// Column looked for.
-        column: String,
-        /// Arrow type it should have.
-        expected: &'static str,
-    },
+    /// A result file that cannot be read, or lacks a column.
+    #[error(transparent)]
+    File(#[from] dhis_study::FileError),
+    /// A results file that does not match its study (incomplete, no metadata).
+    #[error(transparent)]
+    Incomplete(#[from] dhis_study::AnalysisError),
     /// A paper study whose results are not in the folder.
-    #[error("{path}: not found; `dhis reproduce --out {dir}` writes it")]
+    #[error("{}: not found; `dhis reproduce --out {}` writes it", .path.display(), .dir.display())]
     MissingStudy {
         /// The file looked for.
         path: PathBuf,
@@ -58,7 +45,7 @@ pub enum ReportError {
         dir: PathBuf,
     },
     /// A study folder without the rows a figure or claim needs.
-    #[error("{path}: no usable rows for {what}")]
+    #[error("{}: no usable rows for {what}", .path.display())]
     NoData {
         /// File concerned.
         path: PathBuf,
@@ -66,7 +53,7 @@ pub enum ReportError {
         what: String,
     },
     /// plotters could not draw or save a figure.
-    #[error("drawing {path}: {message}")]
+    #[error("drawing {}: {message}", .path.display())]
     Draw {
         /// Figure file concerned.
         path: PathBuf,

@@ -5,10 +5,12 @@
 use std::fs;
 use std::path::{Path, PathBuf};
 
+use dhis_study::schema::metric;
+
 use crate::ReportError;
 use crate::claims::{Claim, check_claims};
 use crate::figures::{Figure, Format, paper_figures, render};
-use crate::labels::{self, MODES, TABLE3_LABELS};
+use crate::labels::{self, MODES, table3};
 use crate::results::Results;
 
 /// What [`write_report`] wrote.
@@ -63,16 +65,16 @@ fn g_cell(v: f64) -> String {
 /// The g(x) table of a sensitivity study and each row's ranking, largest first.
 fn g_table(r: &Results, study: &str, cases: &[(Option<&str>, &str)]) -> Result<Block, ReportError> {
     let mut header = vec!["metric".to_string(), "mode".into(), "suspension".into()];
-    header.extend(TABLE3_LABELS.iter().map(|p| format!("g over {}", p.symbol)));
+    header.extend(table3().iter().map(|p| format!("g over {}", p.symbol)));
     header.push("ranking".into());
     let mut rows = Vec::new();
     for &(mode, metric) in cases {
         for s in ["S-II", "S-III"] {
             let gs: Vec<f64> =
-                TABLE3_LABELS.iter().map(|p| r.g(study, s, mode, metric, p.name)).collect::<Result<_, _>>()?;
+                table3().iter().map(|p| r.g(study, s, mode, metric, p.name)).collect::<Result<_, _>>()?;
             let mut order: Vec<usize> = (0..gs.len()).collect();
             order.sort_by(|&a, &b| gs[b].total_cmp(&gs[a]));
-            let ranking = order.iter().map(|&i| TABLE3_LABELS[i].symbol).collect::<Vec<_>>().join(" > ");
+            let ranking = order.iter().map(|&i| table3()[i].symbol).collect::<Vec<_>>().join(" > ");
             let mut row = vec![
                 format!("{} ({})", labels::metric_symbol(metric), labels::metric_unit(metric)),
                 mode.unwrap_or("handling").to_string(),
@@ -103,10 +105,10 @@ fn document(r: &Results, figures: &[Figure], formats: &[Format], claims: &[Claim
             fig.title.clone(),
         ));
         if fig.id == "fig10" {
-            doc.push(g_table(r, "fig10", &[(None, "roll_amplitude_deg"), (None, "ftz1_amplitude_n")])?);
+            doc.push(g_table(r, "fig10", &[(None, metric::ROLL_AMPLITUDE), (None, metric::FTZ1_AMPLITUDE)])?);
         }
         if fig.id == "fig13" {
-            let cases: Vec<(Option<&str>, &str)> = MODES.iter().map(|m| (Some(*m), "sigma_aw_m_s2")).collect();
+            let cases: Vec<(Option<&str>, &str)> = MODES.iter().map(|m| (Some(*m), metric::SIGMA_AW)).collect();
             doc.push(g_table(r, "fig13", &cases)?);
         }
     }
@@ -230,9 +232,7 @@ fn html(doc: &[Block], dir: &Path) -> Result<String, ReportError> {
 }
 
 fn write_atomic(path: &Path, text: &str) -> Result<(), ReportError> {
-    let tmp = path.with_extension("partial");
-    fs::write(&tmp, text).map_err(|source| ReportError::Io { path: tmp.clone(), source })?;
-    fs::rename(&tmp, path).map_err(|source| ReportError::Io { path: path.to_path_buf(), source })
+    Ok(dhis_study::write_atomic(path, text.as_bytes())?)
 }
 
 /// Draws every paper figure in each format into `out`, evaluates the claims and writes

@@ -3,8 +3,10 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use dhis_study::io::Frame;
+use dhis_study::schema::col;
+
 use crate::ReportError;
-use crate::frame::Frame;
 
 /// The study folders `dhis reproduce` writes and the files of each that a report reads.
 pub const PAPER_FOLDERS: [(&str, &[&str]); 9] = [
@@ -41,7 +43,10 @@ impl Results {
                 if !path.is_file() {
                     return Err(ReportError::MissingStudy { path, dir: dir.to_path_buf() });
                 }
-                frames.insert((study.to_string(), file.to_string()), Frame::read(&path)?);
+                if *file == "runs.parquet" {
+                    dhis_study::analysis::check_complete(&path)?;
+                }
+                frames.insert((study.to_string(), file.to_string()), Frame::read(&path, None)?);
             }
         }
         Ok(Self { dir: dir.to_path_buf(), frames })
@@ -64,8 +69,9 @@ impl Results {
         metric: &str,
     ) -> Result<Curve, ReportError> {
         let f = self.frame(study, "runs.parquet");
-        let (axes, susp, modes, status) = (f.str("axis")?, f.str("suspension")?, f.str("mode")?, f.str("status")?);
-        let (x, y) = (f.f64(axis)?, f.f64(metric)?);
+        let (axes, susp, modes, status) =
+            (f.text(col::AXIS)?, f.text(col::SUSPENSION)?, f.text(col::MODE)?, f.text(col::STATUS)?);
+        let (x, y) = (f.float(axis)?, f.float(metric)?);
         let mut out: Curve = (0..f.len())
             .filter(|&i| {
                 axes[i].as_deref() == Some(axis)
@@ -87,7 +93,7 @@ impl Results {
     /// `metric` of the single baseline run of a suspension in `study` (Figure 5's study).
     pub fn baseline(&self, study: &str, suspension: &str, metric: &str) -> Result<f64, ReportError> {
         let f = self.frame(study, "runs.parquet");
-        let (susp, status, y) = (f.str("suspension")?, f.str("status")?, f.f64(metric)?);
+        let (susp, status, y) = (f.text(col::SUSPENSION)?, f.text(col::STATUS)?, f.float(metric)?);
         (0..f.len())
             .find(|&i| susp[i].as_deref() == Some(suspension) && status[i].as_deref() != Some("failed"))
             .and_then(|i| y[i])
@@ -97,7 +103,7 @@ impl Results {
     /// A time series column of Figure 5's study for one suspension: (t_s, value).
     pub fn timeseries(&self, suspension: &str, column: &str) -> Result<Curve, ReportError> {
         let f = self.frame("fig05", "timeseries.parquet");
-        let (susp, t, y) = (f.str("suspension")?, f.f64("t_s")?, f.f64(column)?);
+        let (susp, t, y) = (f.text(col::SUSPENSION)?, f.float(col::T)?, f.float(column)?);
         let out: Curve = (0..f.len())
             .filter(|&i| susp[i].as_deref() == Some(suspension))
             .filter_map(|i| Some((t[i]?, y[i]?)))
@@ -118,11 +124,18 @@ impl Results {
         parameter: &str,
     ) -> Result<f64, ReportError> {
         let f = self.frame(study, "sensitivity.parquet");
-        let (susp, modes, metrics, params, g) =
-            (f.str("suspension")?, f.str("mode")?, f.str("metric")?, f.str("parameter")?, f.f64("g")?);
+        let (susp, modes, metrics, params, stat, g) = (
+            f.text(col::SUSPENSION)?,
+            f.text(col::MODE)?,
+            f.text(col::METRIC)?,
+            f.text(col::PARAMETER)?,
+            f.text(col::STATISTIC)?,
+            f.float(col::VALUE)?,
+        );
         (0..f.len())
             .find(|&i| {
-                susp[i].as_deref() == Some(suspension)
+                stat[i].as_deref() == Some("g")
+                    && susp[i].as_deref() == Some(suspension)
                     && modes[i].as_deref() == mode
                     && metrics[i].as_deref() == Some(metric)
                     && params[i].as_deref() == Some(parameter)

@@ -1,4 +1,4 @@
-//! dhis-ride: ride comfort in the frequency domain (model-spec §9). Pure functions.
+//! dhis-ride: ride comfort in the frequency domain (docs/model.md §9). Pure functions.
 //!
 //! [`LinearModel`] linearises the vehicle about straight running, [`FrequencyResponse`]
 //! evaluates it at many frequencies from one eigendecomposition, and [`Ride`] integrates the

@@ -1,4 +1,4 @@
-//! Linearisation of the vehicle about straight running (model-spec §9):
+//! Linearisation of the vehicle about straight running (docs/model.md §9):
 //! ẋ = A x + B_z z_g + B_ż ż_g, y = C x + D_z z_g + D_ż ż_g.
 //!
 //! The Jacobians are central differences of `Model::evaluate`, taken at δ = 0 and u constant

@@ -1,4 +1,4 @@
-//! Frequency-weighted rms accelerations at the sprung CG (model-spec §9).
+//! Frequency-weighted rms accelerations at the sprung CG (docs/model.md §9).
 //!
 //! σ_a² = ∫ W(f)² |H_a(f)|² G_q(f) df over the band, one-sided PSDs throughout, integrated by
 //! the trapezoid rule on a log-spaced grid (in ln f, so ∫ g df = ∫ g f d ln f). Wk weights z,

@@ -1,8 +1,8 @@
-//! ISO 8608 road roughness as a displacement power spectral density (model-spec §9).
+//! ISO 8608 road roughness as a displacement power spectral density (docs/model.md §9).
 //!
 //! The one-sided spatial PSD is G_d(n) = G_d(n0)·(n/n0)^−w with n0 = 0.1 cycle/m. Driven over at
 //! constant speed u, n = f/u and the one-sided temporal PSD is G_q(f) = G_d(f/u)/u, which for
-//! w = 2 is the G_d(n0) n0² u / f² of model-spec §9.
+//! w = 2 is the G_d(n0) n0² u / f² of docs/model.md §9.
 
 use std::fmt;
 use std::str::FromStr;
@@ -26,7 +26,7 @@ pub enum RoadClass {
     A,
     /// G_d(n0) = 64·10⁻⁶ m³.
     B,
-    /// G_d(n0) = 256·10⁻⁶ m³; the model-spec §9 road.
+    /// G_d(n0) = 256·10⁻⁶ m³; the docs/model.md §9 road.
     C,
     /// G_d(n0) = 1024·10⁻⁶ m³.
     D,

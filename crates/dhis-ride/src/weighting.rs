@@ -1,4 +1,4 @@
-//! ISO 2631-1:1997 frequency weightings as analogue filters (Annex A; model-spec §9).
+//! ISO 2631-1:1997 frequency weightings as analogue filters (Annex A; docs/model.md §9).
 //!
 //! A weighting is the cascade H(s) = H_h H_l H_t H_s evaluated on s = j2πf: band-limiting
 //! second-order Butterworth high-pass (f1) and low-pass (f2), acceleration–velocity transition
@@ -188,13 +188,13 @@ pub struct AxisFactors {
 }
 
 impl AxisFactors {
-    /// Comfort, seated: k = (1, 1, 1). The model-spec §9 default.
+    /// Comfort, seated: k = (1, 1, 1). The docs/model.md §9 default.
     pub const COMFORT: AxisFactors = AxisFactors { x: 1.0, y: 1.0, z: 1.0 };
     /// Health, seated: k = (1.4, 1.4, 1).
     pub const HEALTH: AxisFactors = AxisFactors { x: 1.4, y: 1.4, z: 1.0 };
 
     /// Total σ_aw = √(k_x² σ_x² + k_y² σ_y² + k_z² σ_z²) from per-axis weighted rms values (any
-    /// one unit, e.g. m/s²). ISO squares k; the paper's eq. 22 does not (model-spec §9).
+    /// one unit, e.g. m/s²). ISO squares k; the paper's eq. 22 does not (docs/model.md §9).
     pub fn total_rms(&self, sigma_x: f64, sigma_y: f64, sigma_z: f64) -> f64 {
         ((self.x * sigma_x).powi(2) + (self.y * sigma_y).powi(2) + (self.z * sigma_z).powi(2)).sqrt()
     }

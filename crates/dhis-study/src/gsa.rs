@@ -3,22 +3,20 @@
 //! are dhis-gsa's (SALib's point estimates); this module only groups rows, applies the
 //! failed-run policy and writes `sensitivity.parquet` and `sensitivity.md`.
 
-use std::collections::BTreeMap;
 use std::fmt::Write as _;
-use std::fs::File;
 use std::path::Path;
 
-use arrow::array::{Array, Float64Array, StringArray, UInt64Array};
 use dhis_gsa::{
-    BootstrapSettings, FailurePolicy, GsaError, Matrix, morris_analyze, morris_retain, sobol_analyze, sobol_retain,
+    BootstrapSettings, FailurePolicy, GsaError, Matrix, morris_analyze, morris_retain, rows_per_base, sobol_analyze,
+    sobol_retain,
 };
-use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use serde::{Deserialize, Serialize};
 
-use crate::runner::{HANDLING_METRICS, RIDE_METRICS, RunError};
+use crate::analysis::{AnalysisError, rank_rows, write_sensitivity};
+use crate::io::Frame;
+use crate::records::{SensitivityRow, Status};
+use crate::schema::{self, col};
 use crate::study::{Design, FailedRuns, SensitivitySettings, Study};
-use crate::table::{Table, TableError, write_parquet};
-use crate::{DHIS_VERSION, MODEL_SPEC_SECTIONS};
 
 /// Which estimator a sampled design feeds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -82,26 +80,11 @@ impl GsaSpec {
 type Group = (String, String, Option<String>);
 
 /// The rows of one group, in run order.
-#[derive(Default)]
 struct Rows {
-    failed: Vec<bool>,
-    x: Vec<f64>,
-    metrics: BTreeMap<&'static str, Vec<Option<f64>>>,
-}
-
-/// One line of sensitivity.parquet.
-struct Out {
     group: Group,
-    metric: &'static str,
-    statistic: &'static str,
-    parameter: String,
-    parameter2: Option<String>,
-    value: f64,
-    conf: f64,
-    low: Option<f64>,
-    high: Option<f64>,
-    samples: u64,
-    dropped: u64,
+    status: Vec<Status>,
+    x: Vec<f64>,
+    metrics: Vec<(&'static str, Vec<Option<f64>>)>,
 }
 
 /// What the analysis did, for the command line.
@@ -115,61 +98,54 @@ pub struct GsaSummary {
     pub dropped: usize,
 }
 
-fn read_groups(spec: &GsaSpec, runs: &Path) -> Result<BTreeMap<Group, Rows>, RunError> {
-    let pq = |source| TableError::Parquet { path: runs.to_path_buf(), source };
-    let file = File::open(runs).map_err(|source| TableError::Io { path: runs.to_path_buf(), source })?;
-    let metrics: Vec<&'static str> =
-        HANDLING_METRICS.iter().map(|m| m.0).chain(RIDE_METRICS.iter().map(|m| m.0)).collect();
-    let mut groups: BTreeMap<Group, Rows> = BTreeMap::new();
-    let mut last_run: BTreeMap<Group, u64> = BTreeMap::new();
-    for batch in ParquetRecordBatchReaderBuilder::try_new(file).map_err(pq)?.build().map_err(pq)? {
-        let batch = batch.map_err(|e| pq(e.into()))?;
-        let text =
-            |name: &str| batch.column_by_name(name).and_then(|c| c.as_any().downcast_ref::<StringArray>().cloned());
-        let float =
-            |name: &str| batch.column_by_name(name).and_then(|c| c.as_any().downcast_ref::<Float64Array>().cloned());
-        let run = batch.column_by_name("run").and_then(|c| c.as_any().downcast_ref::<UInt64Array>().cloned());
-        let (Some(run), Some(susp), Some(analysis), Some(mode), Some(status)) =
-            (run, text("suspension"), text("analysis"), text("mode"), text("status"))
-        else {
-            continue;
+/// The rows of runs.parquet grouped by (suspension, analysis, mode) in the order they first
+/// appear, which is the study's order.
+fn read_groups(spec: &GsaSpec, runs: &Path) -> Result<Vec<Rows>, AnalysisError> {
+    let metrics: Vec<&'static str> = schema::metrics().map(|m| m.name).collect();
+    let mut names: Vec<&str> = vec![col::RUN, col::SUSPENSION, col::ANALYSIS, col::MODE, col::STATUS];
+    names.extend(spec.factors.iter().map(|f| f.name.as_str()));
+    names.extend(metrics.iter().copied());
+    let f = Frame::read(runs, Some(&names))?;
+    let (run, susp, analysis, mode, status) =
+        (f.int(col::RUN)?, f.text(col::SUSPENSION)?, f.text(col::ANALYSIS)?, f.text(col::MODE)?, f.text(col::STATUS)?);
+    let factors: Vec<&[Option<f64>]> = spec.factors.iter().map(|x| f.float(&x.name)).collect::<Result<_, _>>()?;
+    let metric_cols: Vec<(&'static str, &[Option<f64>])> =
+        metrics.iter().map(|&m| f.float(m).map(|c| (m, c))).collect::<Result<_, _>>()?;
+    let mut groups: Vec<Rows> = Vec::new();
+    let mut last_run: Vec<i64> = Vec::new();
+    let text = |v: &Option<std::sync::Arc<str>>| v.as_deref().unwrap_or_default().to_string();
+    for i in 0..f.len() {
+        let g: Group = (text(&susp[i]), text(&analysis[i]), mode[i].as_deref().map(str::to_string));
+        let k = match groups.iter().position(|r| r.group == g) {
+            Some(k) => k,
+            None => {
+                groups.push(Rows {
+                    group: g.clone(),
+                    status: Vec::new(),
+                    x: Vec::new(),
+                    metrics: metrics.iter().map(|&m| (m, Vec::new())).collect(),
+                });
+                last_run.push(-1);
+                groups.len() - 1
+            }
         };
-        let factor_cols: Vec<Float64Array> = spec
-            .factors
-            .iter()
-            .map(|f| {
-                float(&f.name).ok_or_else(|| {
-                    RunError::Analysis(format!("{}: factor column `{}` is missing", runs.display(), f.name))
-                })
-            })
-            .collect::<Result<_, _>>()?;
-        let metric_cols: Vec<(&'static str, Float64Array)> =
-            metrics.iter().filter_map(|&m| float(m).map(|c| (m, c))).collect();
-        for i in 0..batch.num_rows() {
-            let g: Group = (
-                susp.value(i).to_string(),
-                analysis.value(i).to_string(),
-                (!mode.is_null(i)).then(|| mode.value(i).to_string()),
-            );
-            // Runs are stored in design order; a gap or repeat would silently misalign the
-            // Saltelli blocks, so it is checked.
-            let r = run.value(i);
-            if let Some(prev) = last_run.insert(g.clone(), r)
-                && r != prev + 1
-            {
-                return Err(RunError::Analysis(format!(
-                    "{}: rows of {} {} are not in design order (run {prev} then {r})",
-                    runs.display(),
-                    g.0,
-                    g.1
-                )));
-            }
-            let rows = groups.entry(g).or_default();
-            rows.failed.push(status.value(i) == "failed");
-            rows.x.extend(factor_cols.iter().map(|c| c.value(i)));
-            for (m, c) in &metric_cols {
-                rows.metrics.entry(m).or_default().push((!c.is_null(i)).then(|| c.value(i)));
-            }
+        // Runs are stored in design order; a gap or repeat would silently misalign the Saltelli
+        // blocks, so it is checked.
+        let r = run[i].unwrap_or(-1);
+        if r != last_run[k] + 1 {
+            return Err(AnalysisError::OutOfOrder {
+                path: runs.to_path_buf(),
+                group: format!("{} {}{}", g.0, g.1, g.2.as_ref().map(|m| format!(" {m}")).unwrap_or_default()),
+                previous: last_run[k],
+                run: r,
+            });
+        }
+        last_run[k] = r;
+        let rows = &mut groups[k];
+        rows.status.push(status[i].as_deref().and_then(Status::parse).unwrap_or(Status::Failed));
+        rows.x.extend(factors.iter().map(|c| c[i].unwrap_or(f64::NAN)));
+        for (m, (_, c)) in rows.metrics.iter_mut().zip(&metric_cols) {
+            m.1.push(c[i]);
         }
     }
     Ok(groups)
@@ -177,7 +153,7 @@ fn read_groups(spec: &GsaSpec, runs: &Path) -> Result<BTreeMap<Group, Rows>, Run
 
 /// Computes the indices of every metric, suspension, analysis and mode of a Sobol or Morris
 /// `runs.parquet` and writes `sensitivity.parquet` and `sensitivity.md` into `out`.
-pub fn write(spec: &GsaSpec, runs: &Path, out: &Path) -> Result<GsaSummary, RunError> {
+pub fn write(spec: &GsaSpec, runs: &Path, out: &Path, study_json: &str) -> Result<GsaSummary, AnalysisError> {
     let groups = read_groups(spec, runs)?;
     let d = spec.factors.len();
     let policy = match spec.settings.failed {
@@ -189,22 +165,35 @@ pub fn write(spec: &GsaSpec, runs: &Path, out: &Path) -> Result<GsaSummary, RunE
         level: spec.settings.confidence,
         seed: spec.settings.seed,
     };
-    let mut rows: Vec<Out> = Vec::new();
+    let method = if spec.method == Method::Sobol { "sobol" } else { "morris" };
+    let block = match spec.method {
+        Method::Sobol => rows_per_base(d, spec.second_order),
+        Method::Morris => d + 1,
+    };
+    let mut rows: Vec<SensitivityRow> = Vec::new();
     let mut summary = GsaSummary::default();
     let mut notes: Vec<String> = Vec::new();
-    for (group, data) in &groups {
+    for data in &groups {
+        let group = &data.group;
         // The design matrix is the same for every metric of a group.
         let x = match spec.method {
-            Method::Morris => Some(Matrix::from_row_major(data.failed.len(), d, data.x.clone()).map_err(|e| {
-                RunError::Analysis(format!("{}: factor columns of {} {}: {e}", spec.study, group.0, group.1))
+            Method::Morris => Some(Matrix::from_row_major(data.status.len(), d, data.x.clone()).map_err(|e| {
+                AnalysisError::Estimate {
+                    study: spec.study.clone(),
+                    what: format!("factor columns of {} {}", group.0, group.1),
+                    source: e,
+                    hint: "",
+                }
             })?),
             Method::Sobol => None,
         };
-        for (&metric, values) in &data.metrics {
+        for (metric, values) in &data.metrics {
+            let metric = *metric;
             if values.iter().all(Option::is_none) {
                 continue;
             }
-            let failed: Vec<bool> = data.failed.iter().zip(values).map(|(f, v)| *f || v.is_none()).collect();
+            let failed: Vec<bool> =
+                data.status.iter().zip(values).map(|(s, v)| *s == Status::Failed || v.is_none()).collect();
             let y: Vec<f64> = values.iter().map(|v| v.unwrap_or(f64::NAN)).collect();
             let what = format!(
                 "{metric} of {} {}{}",
@@ -218,35 +207,56 @@ pub fn write(spec: &GsaSpec, runs: &Path, out: &Path) -> Result<GsaSummary, RunE
                 } else {
                     ""
                 };
-                RunError::Analysis(format!("{}: {what}: {e}{hint}", spec.study))
+                AnalysisError::Estimate { study: spec.study.clone(), what: what.clone(), source: e, hint }
             };
-            let base = |statistic, parameter: usize, value, conf, low, high, samples, dropped| Out {
-                group: group.clone(),
+            let warned_in = |dropped: &[usize]| {
+                data.status
+                    .iter()
+                    .enumerate()
+                    .filter(|(j, s)| **s == Status::Warning && !dropped.contains(&(j / block)))
+                    .count() as u64
+            };
+            let base = |statistic, parameter: usize, value, samples, dropped, warned| SensitivityRow {
+                suspension: group.0.clone(),
+                analysis: group.1.clone(),
+                mode: group.2.clone(),
                 metric,
+                method,
                 statistic,
                 parameter: spec.factors[parameter].name.clone(),
                 parameter2: None,
                 value,
-                conf,
-                low,
-                high,
+                conf: None,
+                low: None,
+                high: None,
+                min: None,
+                max: None,
                 samples,
                 dropped,
+                warned,
+                rank: 0,
             };
             let result = match spec.method {
                 Method::Sobol => {
                     let kept = sobol_retain(&y, &failed, d, spec.second_order, policy).map_err(fail)?;
                     sobol_analyze(&kept.y, d, spec.second_order, &boot).map(|ix| {
                         let (n, dropped) = (ix.n_base as u64, kept.dropped.len() as u64);
+                        let warned = warned_in(&kept.dropped);
+                        let with = |r: SensitivityRow, e: &dhis_gsa::IndexEstimate| SensitivityRow {
+                            conf: Some(e.conf),
+                            low: Some(e.low),
+                            high: Some(e.high),
+                            ..r
+                        };
                         for (j, e) in ix.s1.iter().enumerate() {
-                            rows.push(base("S1", j, e.value, e.conf, Some(e.low), Some(e.high), n, dropped));
+                            rows.push(with(base("S1", j, e.value, n, dropped, warned), e));
                         }
                         for (j, e) in ix.st.iter().enumerate() {
-                            rows.push(base("ST", j, e.value, e.conf, Some(e.low), Some(e.high), n, dropped));
+                            rows.push(with(base("ST", j, e.value, n, dropped, warned), e));
                         }
                         for p in &ix.s2 {
                             let e = p.estimate;
-                            let mut o = base("S2", p.j, e.value, e.conf, Some(e.low), Some(e.high), n, dropped);
+                            let mut o = with(base("S2", p.j, e.value, n, dropped, warned), &e);
                             o.parameter2 = Some(spec.factors[p.k].name.clone());
                             rows.push(o);
                         }
@@ -254,15 +264,19 @@ pub fn write(spec: &GsaSpec, runs: &Path, out: &Path) -> Result<GsaSummary, RunE
                     })
                 }
                 Method::Morris => {
-                    let x = x.as_ref().expect("built for morris designs");
+                    let Some(x) = x.as_ref() else { continue };
                     let kept = morris_retain(x, &y, &failed, policy).map_err(fail)?;
                     morris_analyze(&kept.x, &kept.y, spec.levels, &boot).map(|ix| {
                         let (n, dropped) = (ix.trajectories as u64, kept.dropped.len() as u64);
+                        let warned = warned_in(&kept.dropped);
                         for j in 0..d {
-                            rows.push(base("mu", j, ix.mu[j], f64::NAN, None, None, n, dropped));
+                            rows.push(base("mu", j, ix.mu[j], n, dropped, warned));
                             let (mu_star, conf) = (ix.mu_star[j], ix.mu_star_conf[j]);
-                            rows.push(base("mu_star", j, mu_star, conf, None, None, n, dropped));
-                            rows.push(base("sigma", j, ix.sigma[j], f64::NAN, None, None, n, dropped));
+                            rows.push(SensitivityRow {
+                                conf: Some(conf),
+                                ..base("mu_star", j, mu_star, n, dropped, warned)
+                            });
+                            rows.push(base("sigma", j, ix.sigma[j], n, dropped, warned));
                         }
                         kept.dropped.len()
                     })
@@ -285,78 +299,14 @@ pub fn write(spec: &GsaSpec, runs: &Path, out: &Path) -> Result<GsaSummary, RunE
             }
         }
     }
-    write_table(spec, &rows, out)?;
-    write_markdown(spec, &rows, &notes, out)?;
+    // 1 = most influential: by value, by |value| for μ (its sign only says the direction).
+    rank_rows(&mut rows, |r| if r.statistic == "mu" { r.value.abs() } else { r.value });
+    let md = markdown(spec, &rows, &notes);
+    write_sensitivity(&spec.study, study_json, &rows, &md, out)?;
     Ok(summary)
 }
 
-/// 1 = most influential: by value, by |value| for μ (its sign only says the direction).
-fn ranks(rows: &[Out]) -> Vec<u64> {
-    let same = |a: &Out, b: &Out| a.group == b.group && a.metric == b.metric && a.statistic == b.statistic;
-    let score = |o: &Out| if o.statistic == "mu" { o.value.abs() } else { o.value };
-    rows.iter().map(|o| 1 + rows.iter().filter(|p| same(p, o) && score(p) > score(o)).count() as u64).collect()
-}
-
-fn write_table(spec: &GsaSpec, rows: &[Out], out: &Path) -> Result<(), TableError> {
-    let rank = ranks(rows);
-    let mut t = Table::new();
-    t.str("suspension", "S-I, S-II or S-III", rows.iter().map(|r| r.group.0.as_str()))
-        .str("analysis", "handling or ride", rows.iter().map(|r| r.group.1.as_str()))
-        .opt_str("mode", "ride mode (null for handling)", rows.iter().map(|r| r.group.2.as_deref()))
-        .str("metric", "metric column of runs.parquet", rows.iter().map(|r| r.metric))
-        .str(
-            "method",
-            "sobol or morris",
-            rows.iter().map(|_| if spec.method == Method::Sobol { "sobol" } else { "morris" }),
-        )
-        .str("statistic", "S1, ST, S2 (sobol); mu, mu_star, sigma (morris)", rows.iter().map(|r| r.statistic))
-        .str("parameter", "factor (the first of the pair for S2)", rows.iter().map(|r| r.parameter.as_str()))
-        .opt_str(
-            "parameter2",
-            "second factor of an S2 pair (null otherwise)",
-            rows.iter().map(|r| r.parameter2.as_deref()),
-        )
-        .f64(
-            "value",
-            "1 for Sobol indices, unit of the metric for Morris",
-            "point estimate",
-            rows.iter().map(|r| r.value),
-        )
-        .f64(
-            "conf",
-            "as value",
-            "bootstrap half-width z*std (SALib's _conf); null for mu and sigma",
-            rows.iter().map(|r| r.conf),
-        )
-        .f64(
-            "low",
-            "as value",
-            "lower percentile bootstrap bound (Sobol only)",
-            rows.iter().map(|r| r.low.unwrap_or(f64::NAN)),
-        )
-        .f64(
-            "high",
-            "as value",
-            "upper percentile bootstrap bound (Sobol only)",
-            rows.iter().map(|r| r.high.unwrap_or(f64::NAN)),
-        )
-        .u64("samples", "base samples (sobol) or trajectories (morris) used", rows.iter().map(|r| r.samples))
-        .u64("dropped", "base samples or trajectories dropped for failed runs", rows.iter().map(|r| r.dropped))
-        .u64("rank", "1 = largest value (|value| for mu) within metric, group and statistic", rank);
-    let meta = [
-        ("dhis.version", DHIS_VERSION.to_string()),
-        ("dhis.model_spec_sections", MODEL_SPEC_SECTIONS.to_string()),
-        ("dhis.study_name", spec.study.clone()),
-        ("dhis.gsa", serde_json::to_string(spec).expect("a spec serialises")),
-        (
-            "dhis.layout",
-            "one row per suspension, analysis, mode, metric, statistic and factor; see docs/results-schema.md".into(),
-        ),
-    ];
-    write_parquet(&out.join("sensitivity.parquet"), &t.into_batch()?, &meta)
-}
-
-fn write_markdown(spec: &GsaSpec, rows: &[Out], notes: &[String], out: &Path) -> Result<(), TableError> {
+fn markdown(spec: &GsaSpec, rows: &[SensitivityRow], notes: &[String]) -> String {
     let s = &spec.settings;
     let mut md = format!(
         "# {} sensitivity of {}\n\n",
@@ -374,13 +324,20 @@ fn write_markdown(spec: &GsaSpec, rows: &[Out], notes: &[String], out: &Path) ->
         if s.failed == FailedRuns::Drop { "drop" } else { "fail" }
     );
     let (first, second) = if spec.method == Method::Sobol { ("S1", "ST") } else { ("mu_star", "sigma") };
-    let mut by_case: BTreeMap<(&Group, &str), Vec<&Out>> = BTreeMap::new();
+    // Cases in the order they appear: the study's order of suspensions, analyses, modes, metrics.
+    let mut cases: Vec<(&SensitivityRow, Vec<&SensitivityRow>)> = Vec::new();
     for r in rows {
-        by_case.entry((&r.group, r.metric)).or_default().push(r);
+        let same = |o: &SensitivityRow| {
+            o.suspension == r.suspension && o.analysis == r.analysis && o.mode == r.mode && o.metric == r.metric
+        };
+        match cases.iter_mut().find(|(k, _)| same(k)) {
+            Some((_, v)) => v.push(r),
+            None => cases.push((r, vec![r])),
+        }
     }
-    for ((g, metric), members) in &by_case {
-        let mode = g.2.as_ref().map(|m| format!(", {m}")).unwrap_or_default();
-        let _ = writeln!(md, "## {metric}: {} {}{mode}\n", g.0, g.1);
+    for (g, members) in &cases {
+        let mode = g.mode.as_ref().map(|m| format!(", {m}")).unwrap_or_default();
+        let _ = writeln!(md, "## {}: {} {}{mode}\n", g.metric, g.suspension, g.analysis);
         let header = if spec.method == Method::Sobol {
             "| factor | S1 | ST |\n|---|---:|---:|"
         } else {
@@ -398,8 +355,9 @@ fn write_markdown(spec: &GsaSpec, rows: &[Out], notes: &[String], out: &Path) ->
         });
         for f in &order {
             let cell = |stat| {
-                get(stat, &f.name).map_or("–".to_string(), |o| {
-                    if o.conf.is_nan() { format!("{:.4}", o.value) } else { format!("{:.4} ± {:.4}", o.value, o.conf) }
+                get(stat, &f.name).map_or("–".to_string(), |o| match o.conf {
+                    Some(c) => format!("{:.4} ± {:.4}", o.value, c),
+                    None => format!("{:.4}", o.value),
                 })
             };
             if spec.method == Method::Sobol {
@@ -412,14 +370,19 @@ fn write_markdown(spec: &GsaSpec, rows: &[Out], notes: &[String], out: &Path) ->
             .iter()
             .filter(|o| o.statistic == "S2")
             .map(|o| {
-                format!("{} × {}: {:.4} ± {:.4}", o.parameter, o.parameter2.as_deref().unwrap_or(""), o.value, o.conf)
+                format!(
+                    "{} × {}: {:.4} ± {:.4}",
+                    o.parameter,
+                    o.parameter2.as_deref().unwrap_or(""),
+                    o.value,
+                    o.conf.unwrap_or(f64::NAN)
+                )
             })
             .collect();
         if !s2.is_empty() {
             let _ = writeln!(md, "\nS2: {}", s2.join("; "));
         }
-        let samples = members[0].samples;
-        let dropped = members[0].dropped;
+        let (samples, dropped) = (members[0].samples, members[0].dropped);
         let unit = if spec.method == Method::Sobol { "base samples" } else { "trajectories" };
         let _ = writeln!(
             md,
@@ -433,9 +396,5 @@ fn write_markdown(spec: &GsaSpec, rows: &[Out], notes: &[String], out: &Path) ->
             let _ = writeln!(md, "- {n}");
         }
     }
-    let path = out.join("sensitivity.md");
-    let tmp = crate::table::partial_path(&path);
-    std::fs::write(&tmp, md)
-        .and_then(|_| std::fs::rename(&tmp, &path))
-        .map_err(|source| TableError::Io { path, source })
+    md
 }

@@ -1,19 +1,22 @@
-//! dhis-study: everything around the model that touches files — study files and designs,
-//! the parallel runner with its Parquet output, resume and shards, and the sensitivity
+//! dhis-study: studies over the model — study files and designs, the parallel runner, the
+//! result schema and its one Parquet layer, resume, shards and merge, and the sensitivity
 //! summaries.
 
+pub mod analysis;
 pub mod gsa;
+pub mod io;
 pub mod progress;
-pub mod psd;
+pub mod records;
 pub mod runner;
+pub mod schema;
 pub mod sensitivity;
 pub mod study;
-pub mod table;
-pub mod timeseries;
 
+pub use analysis::{AnalysisError, Analyzed, analyze};
+pub use io::{FileError, Frame, write_atomic, write_parquet};
 pub use progress::{Progress, Silent};
-pub use psd::psd_table;
-pub use runner::{Analyzed, Manifest, RunError, RunOptions, Summary, analyze, assemble, read_manifest, run_study};
+pub use records::{RunRow, SensitivityRow, Status, psd_batch, runs_batch, timeseries_batch};
+pub use runner::{Manifest, RunError, RunOptions, Summary, assemble, read_manifest, run_study};
 pub use study::{Analysis, Design, Study, StudyError, StudySource};
 
 /// The paper's studies, built in so `dhis reproduce` needs no files: (name, TOML text).
@@ -28,11 +31,26 @@ pub const PAPER_STUDIES: [(&str, &str); 9] = [
     ("fig12", include_str!("../../../studies/fig12.toml")),
     ("fig13", include_str!("../../../studies/fig13.toml")),
 ];
-pub use table::{Table, TableError, write_parquet};
-pub use timeseries::timeseries_table;
-
-/// Model-spec sections this version of dhis implements, recorded in every output file.
-pub const MODEL_SPEC_SECTIONS: &str = "1,2,3,4,5,6,7,8,9";
 
 /// The dhis version, recorded in every output file.
 pub const DHIS_VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// The git commit this build comes from, when built from a checkout (or when the packager set
+/// `DHIS_GIT_COMMIT`); recorded in every output file and shown by `dhis --version`.
+pub const GIT_COMMIT: Option<&str> = match env!("DHIS_GIT_COMMIT").as_bytes() {
+    [] => None,
+    _ => Some(env!("DHIS_GIT_COMMIT")),
+};
+
+/// `sha256:` and the lower-case hex digest of `text`.
+pub fn content_hash(text: &str) -> String {
+    use sha2::Digest as _;
+    let digest = sha2::Sha256::digest(text.as_bytes());
+    let mut out = String::with_capacity(7 + 64);
+    out.push_str("sha256:");
+    for b in digest {
+        out.push(char::from_digit(u32::from(b >> 4), 16).unwrap_or('0'));
+        out.push(char::from_digit(u32::from(b & 15), 16).unwrap_or('0'));
+    }
+    out
+}

@@ -3,28 +3,30 @@
 //! assembled in order into `runs.parquet` once all exist.
 //!
 //! Chunks have a fixed size and rows are ordered by run index, so the output is the same byte
-//! for byte whatever the thread count. Only one chunk of rows is in memory at a time. A run
-//! that is stopped (Ctrl-C, `kill -9`) leaves its finished parts behind; `resume` computes only
-//! the missing ones, and `shard` computes a deterministic 1/N of them for `merge` to join.
+//! for byte whatever the thread count. The runner holds one chunk of rows at a time; assembly
+//! streams the parts. A run that is stopped (Ctrl-C, `kill -9`) leaves its finished parts
+//! behind; `resume` computes only the missing ones, and `shard` computes a deterministic 1/N
+//! of them for `merge` to join.
 
-use std::fs::{self, File};
+use std::fs;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use dhis_model::{HandlingMetrics, Model, RunStatus, Sample, Suspension, run_handling};
-use dhis_ride::{Mode, Ride, RideGrid, RideSigma};
-use parquet::arrow::ArrowWriter;
-use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use dhis_model::registry::Parameter;
+use dhis_model::{Model, RunStatus, Sample, Suspension, run_handling};
+use dhis_ride::{Mode, Ride, RideGrid};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use crate::analysis::{self, AnalysisError};
+use crate::io::{self, FileError, Frame, ParquetSink};
 use crate::progress::Progress;
-use crate::sensitivity;
-use crate::study::{Analysis, PointRole, Study};
-use crate::table::{Table, TableError, partial_path, write_parquet, writer_properties};
-use crate::{DHIS_VERSION, MODEL_SPEC_SECTIONS, timeseries_table};
+use crate::records::{RunRow, Status, runs_batch, timeseries_batch};
+use crate::schema::{self, col, key};
+use crate::study::{Analysis, Study};
 
-/// Design points per chunk. Fixed, so chunk boundaries and row groups never depend on threads.
+/// Design points per chunk. Fixed, so chunk boundaries never depend on threads.
 pub const CHUNK_POINTS: usize = 256;
 
 /// Why a study run stopped.
@@ -32,14 +34,43 @@ pub const CHUNK_POINTS: usize = 256;
 pub enum RunError {
     /// Writing or reading results failed.
     #[error(transparent)]
-    Table(#[from] TableError),
+    File(#[from] FileError),
+    /// The sensitivity summaries could not be computed.
+    #[error(transparent)]
+    Analysis(#[from] AnalysisError),
     /// The output folder holds parts of another study.
-    #[error("{0}")]
-    Mismatch(String),
-    /// Sobol or Morris indices could not be computed (failed runs under `failed = "fail"`, a
-    /// damaged runs.parquet).
-    #[error("{0}")]
-    Analysis(String),
+    #[error(
+        "{}: holds parts of another study ({found}, this one is {expected}); remove the folder or choose another --out",
+        .dir.display()
+    )]
+    OtherStudy {
+        /// The parts folder.
+        dir: PathBuf,
+        /// Hash of the study in the folder.
+        found: String,
+        /// Hash of the study being run.
+        expected: String,
+    },
+    /// A manifest that cannot be read.
+    #[error("{}: unreadable manifest: {source}", .path.display())]
+    Manifest {
+        /// The manifest file.
+        path: PathBuf,
+        /// The parse error.
+        source: serde_json::Error,
+    },
+    /// Chunks missing when assembling.
+    #[error(
+        "{missing} of {total} chunks are missing (first: {first}); run the remaining shards or rerun with --resume"
+    )]
+    MissingChunks {
+        /// Chunks missing.
+        missing: usize,
+        /// Chunks in all.
+        total: usize,
+        /// The first missing chunk.
+        first: usize,
+    },
     /// Stopped on request (Ctrl-C or the test hook) with `done` of `total` chunks on disk.
     #[error("interrupted after {done} of {total} chunks; rerun with --resume to finish")]
     Interrupted {
@@ -79,11 +110,23 @@ pub struct Summary {
     pub chunks: usize,
 }
 
+impl Summary {
+    fn count(&mut self, status: Status) {
+        match status {
+            Status::Ok => self.ok += 1,
+            Status::Warning => self.warning += 1,
+            Status::Failed => self.failed += 1,
+        }
+    }
+}
+
 /// The study and layout a parts folder belongs to.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Manifest {
-    /// The study as JSON.
-    pub study: serde_json::Value,
+    /// The study's identity ([`Study::hash`]).
+    pub study_hash: String,
+    /// The dhis version that wrote the parts.
+    pub version: String,
     /// Design points.
     pub points: usize,
     /// Design points per chunk.
@@ -94,40 +137,18 @@ pub struct Manifest {
     pub source: crate::study::StudySource,
 }
 
+impl Manifest {
+    /// Whether parts under this manifest can be combined with parts of `other`.
+    pub fn compatible(&self, other: &Manifest) -> bool {
+        self.study_hash == other.study_hash
+            && self.version == other.version
+            && self.points == other.points
+            && self.chunk_points == other.chunk_points
+    }
+}
+
 /// The handling time series of one (run, suspension).
 pub type Series = (u64, Suspension, Vec<Sample>);
-
-/// A metric column: (name, unit, description, accessor).
-pub type MetricColumn<T> = (&'static str, &'static str, &'static str, fn(&T) -> f64);
-
-/// One row of `runs.parquet`.
-struct Row {
-    run: u64,
-    suspension: Suspension,
-    analysis: Analysis,
-    mode: Option<Mode>,
-    axis: Option<&'static str>,
-    role: PointRole,
-    values: Vec<f64>,
-    handling: Option<HandlingMetrics>,
-    ride: Option<RideSigma>,
-    rhs_evals: Option<u64>,
-    status: &'static str,
-    message: String,
-}
-
-/// Parameter columns of `runs.parquet`: the varied ones, then the front areas they set.
-pub fn value_columns(study: &Study) -> Vec<&'static str> {
-    let mut cols = study.design.varied();
-    if cols.iter().any(|c| *c == "hydraulics.delta_a_f_cm2" || *c == "hydraulics.lambda_a_f") {
-        for derived in ["hydraulics.a_ft_cm2", "hydraulics.a_fb_cm2"] {
-            if !cols.contains(&derived) {
-                cols.push(derived);
-            }
-        }
-    }
-    cols
-}
 
 fn parts_dir(out: &Path) -> PathBuf {
     out.join("parts")
@@ -141,7 +162,8 @@ fn chunk_path(out: &Path, kind: &str, chunk: usize) -> PathBuf {
 pub fn manifest(study: &Study) -> Manifest {
     let points = study.design.len();
     Manifest {
-        study: serde_json::to_value(study).expect("a study serialises"),
+        study_hash: study.hash(),
+        version: crate::DHIS_VERSION.to_string(),
         points,
         chunk_points: CHUNK_POINTS,
         chunks: points.div_ceil(CHUNK_POINTS),
@@ -149,41 +171,77 @@ pub fn manifest(study: &Study) -> Manifest {
     }
 }
 
+/// Rows runs.parquet of `study` holds when complete.
+pub fn expected_rows(study: &Study) -> u64 {
+    let per_point: usize = study
+        .analyses
+        .iter()
+        .map(|a| match a {
+            Analysis::Handling => 1,
+            Analysis::Ride => study.modes.len(),
+        })
+        .sum::<usize>()
+        * study.suspensions.len();
+    (study.design.len() as u64).saturating_mul(per_point as u64)
+}
+
+/// The metadata of a final file of `study` with `layout`.
+pub fn study_metadata(study: &Study, layout: &schema::Layout, rows: Option<u64>) -> Vec<(String, String)> {
+    let mut extra = vec![(key::STUDY, study.canonical_json()), (key::STUDY_HASH, study.hash())];
+    if let Some(rows) = rows {
+        extra.push((key::ROWS, rows.to_string()));
+    }
+    if let Some(spec) = crate::gsa::GsaSpec::of(study) {
+        extra.push((key::GSA, serde_json::to_string(&spec).unwrap_or_default()));
+    }
+    io::metadata(layout, &extra)
+}
+
+fn part_metadata(study: &Study, layout: &schema::Layout, chunk: usize) -> Vec<(String, String)> {
+    io::metadata(layout, &[(key::STUDY_HASH, study.hash()), (key::CHUNK, chunk.to_string())])
+}
+
 /// Runs `study` as `opts` say; returns the row counts once every chunk is done.
 pub fn run_study(study: &Study, opts: &RunOptions<'_>, progress: &dyn Progress) -> Result<Summary, RunError> {
-    let io = |path: &Path| {
+    let io_err = |path: &Path| {
         let path = path.to_path_buf();
-        move |source| TableError::Io { path, source }
+        move |source| FileError::Io { path, source }
     };
     let parts = parts_dir(&opts.out);
     let m = manifest(study);
     let manifest_path = parts.join("manifest.json");
-    // Compared as text: the JSON is written deterministically, and text equality cannot be
-    // fooled by float or null round trips.
-    let text = serde_json::to_string_pretty(&m).expect("a manifest serialises");
+    let text = serde_json::to_string_pretty(&m).unwrap_or_default();
     if parts.exists() {
-        let existing = fs::read_to_string(&manifest_path).ok();
-        let reuse = (opts.resume || opts.shard.is_some()) && existing.as_deref() == Some(text.as_str());
-        if opts.resume && existing.is_some() && !reuse {
-            return Err(RunError::Mismatch(format!(
-                "{} holds parts of a different study or version; remove it or run without --resume",
-                parts.display()
-            )));
+        let existing = match fs::read_to_string(&manifest_path) {
+            Ok(t) => Some(
+                serde_json::from_str::<Manifest>(&t)
+                    .map_err(|source| RunError::Manifest { path: manifest_path.clone(), source })?,
+            ),
+            Err(_) => None,
+        };
+        let reuse = (opts.resume || opts.shard.is_some()) && existing.as_ref().is_some_and(|e| e.compatible(&m));
+        if let Some(e) = existing.as_ref().filter(|e| !e.compatible(&m))
+            && opts.resume
+        {
+            return Err(RunError::OtherStudy {
+                dir: parts.clone(),
+                found: e.study_hash.clone(),
+                expected: m.study_hash,
+            });
         }
         if !reuse {
-            fs::remove_dir_all(&parts).map_err(io(&parts))?;
+            fs::remove_dir_all(&parts).map_err(io_err(&parts))?;
         }
     }
-    fs::create_dir_all(&parts).map_err(io(&parts))?;
-    fs::write(&manifest_path, &text).map_err(io(&manifest_path))?;
+    fs::create_dir_all(&parts).map_err(io_err(&parts))?;
+    io::write_atomic(&manifest_path, text.as_bytes())?;
 
     let mine: Vec<usize> = (0..m.chunks).filter(|c| opts.shard.is_none_or(|(k, n)| c % n == k - 1)).collect();
     let todo: Vec<usize> = mine.iter().copied().filter(|&c| !chunk_path(&opts.out, "runs", c).exists()).collect();
     let chunk_len = |c: usize| ((c + 1) * CHUNK_POINTS).min(m.points) - c * CHUNK_POINTS;
     progress.start(todo.iter().map(|&c| chunk_len(c) as u64).sum());
     let grid = RideGrid::new(&study.ride, study.params.speed_m_s()).ok();
-    // Derived once: every point and every chunk table use the same parameter columns.
-    let columns = value_columns(study);
+    let params: Vec<Parameter> = schema::parameter_columns().collect();
     let mut computed = 0;
     for &c in &todo {
         if opts.stop.load(Ordering::Relaxed) || opts.stop_after_chunks.is_some_and(|k| computed >= k) {
@@ -192,17 +250,21 @@ pub fn run_study(study: &Study, opts: &RunOptions<'_>, progress: &dyn Progress) 
         }
         let range = c * CHUNK_POINTS..((c + 1) * CHUNK_POINTS).min(m.points);
         let n_points = range.len() as u64;
-        let results: Vec<(Vec<Row>, Vec<Series>)> =
-            range.into_par_iter().map(|i| run_point(study, &columns, i, grid.as_ref())).collect();
-        let (rows, series): (Vec<Vec<Row>>, Vec<Vec<_>>) = results.into_iter().unzip();
-        let rows: Vec<Row> = rows.into_iter().flatten().collect();
-        let meta = [("dhis.version", DHIS_VERSION.to_string()), ("dhis.chunk", c.to_string())];
+        let results: Vec<(Vec<RunRow>, Vec<Series>)> =
+            range.into_par_iter().map(|i| run_point(study, &params, i, grid.as_ref())).collect();
+        let (rows, series): (Vec<Vec<RunRow>>, Vec<Vec<Series>>) = results.into_iter().unzip();
+        let rows: Vec<RunRow> = rows.into_iter().flatten().collect();
         if study.timeseries {
-            let series: Vec<_> = series.into_iter().flatten().collect();
-            write_parquet(&chunk_path(&opts.out, "timeseries", c), &timeseries_table(&series).into_batch()?, &meta)?;
+            let series: Vec<Series> = series.into_iter().flatten().collect();
+            let meta = part_metadata(study, schema::timeseries(), c);
+            io::write_parquet(
+                &chunk_path(&opts.out, "timeseries", c),
+                &timeseries_batch(&study.name, &series, &meta)?,
+            )?;
         }
         // The runs part is written last: its presence marks the chunk complete.
-        write_parquet(&chunk_path(&opts.out, "runs", c), &runs_table(&columns, &rows).into_batch()?, &meta)?;
+        let meta = part_metadata(study, schema::runs(), c);
+        io::write_parquet(&chunk_path(&opts.out, "runs", c), &runs_batch(&study.name, &rows, &meta)?)?;
         computed += 1;
         progress.advance(n_points);
     }
@@ -210,7 +272,7 @@ pub fn run_study(study: &Study, opts: &RunOptions<'_>, progress: &dyn Progress) 
     let mut summary = Summary { computed_chunks: computed, chunks: mine.len(), ..Summary::default() };
     if opts.shard.is_none() {
         summary = Summary { computed_chunks: computed, ..assemble(study, std::slice::from_ref(&opts.out), &opts.out)? };
-        fs::remove_dir_all(&parts).map_err(io(&parts))?;
+        fs::remove_dir_all(&parts).map_err(io_err(&parts))?;
     } else {
         for c in &mine {
             count_statuses(&chunk_path(&opts.out, "runs", *c), &mut summary)?;
@@ -219,169 +281,95 @@ pub fn run_study(study: &Study, opts: &RunOptions<'_>, progress: &dyn Progress) 
     Ok(summary)
 }
 
-fn count_statuses(path: &Path, summary: &mut Summary) -> Result<(), TableError> {
-    let pq = |source| TableError::Parquet { path: path.to_path_buf(), source };
-    let file = File::open(path).map_err(|source| TableError::Io { path: path.to_path_buf(), source })?;
-    for batch in ParquetRecordBatchReaderBuilder::try_new(file).map_err(pq)?.build().map_err(pq)? {
-        let batch = batch.map_err(|e| pq(e.into()))?;
-        let status = batch
-            .column_by_name("status")
-            .and_then(|c| c.as_any().downcast_ref::<arrow::array::StringArray>().cloned())
-            .expect("runs parts have a status column");
-        for s in status.iter().flatten() {
-            match s {
-                "ok" => summary.ok += 1,
-                "warning" => summary.warning += 1,
-                _ => summary.failed += 1,
-            }
-        }
+fn count_statuses(path: &Path, summary: &mut Summary) -> Result<(), FileError> {
+    let f = Frame::read(path, Some(&[col::STATUS]))?;
+    for s in f.text(col::STATUS)? {
+        summary.count(s.as_deref().and_then(Status::parse).unwrap_or(Status::Failed));
     }
     Ok(())
-}
-
-/// What `dhis analyze` recomputed.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub enum Analyzed {
-    /// g(x) of a one-at-a-time study.
-    Oat,
-    /// Sobol or Morris indices.
-    Gsa(crate::gsa::GsaSummary),
-}
-
-/// Recomputes `sensitivity.parquet` and `sensitivity.md` in `dir` from its `runs.parquet`
-/// alone (after a merge, or with other estimation settings), without running the model.
-pub fn analyze(dir: &Path) -> Result<Analyzed, RunError> {
-    let runs = dir.join("runs.parquet");
-    let meta = crate::table::read_metadata(&runs)?;
-    let bad = |what: &str| RunError::Analysis(format!("{}: {what}", runs.display()));
-    if let Some(text) = meta.get("dhis.gsa") {
-        let spec: crate::gsa::GsaSpec =
-            serde_json::from_str(text).map_err(|e| bad(&format!("dhis.gsa metadata: {e}")))?;
-        return Ok(Analyzed::Gsa(crate::gsa::write(&spec, &runs, dir)?));
-    }
-    let study: serde_json::Value = meta
-        .get("dhis.study")
-        .ok_or_else(|| bad("no dhis.study metadata; not written by dhis run"))
-        .and_then(|t| serde_json::from_str(t).map_err(|e| bad(&format!("dhis.study metadata: {e}"))))?;
-    match sensitivity::OatSpec::from_json(&study) {
-        Some(spec) => {
-            sensitivity::write(&spec, &runs, dir)?;
-            Ok(Analyzed::Oat)
-        }
-        None => Err(bad(
-            "its design (baseline, grid, points or lhs) has no sensitivity analysis; oat, sobol and morris designs do",
-        )),
-    }
 }
 
 /// Reads the manifest of the parts under `dir`.
 pub fn read_manifest(dir: &Path) -> Result<Manifest, RunError> {
     let path = parts_dir(dir).join("manifest.json");
-    let text = fs::read_to_string(&path).map_err(|source| TableError::Io { path: path.clone(), source })?;
-    serde_json::from_str(&text).map_err(|e| RunError::Mismatch(format!("{}: {e}", path.display())))
+    let text = fs::read_to_string(&path).map_err(|source| FileError::Io { path: path.clone(), source })?;
+    serde_json::from_str(&text).map_err(|source| RunError::Manifest { path, source })
 }
 
 /// Joins the parts found under `dirs` (one run, or the shards of one) into `out`: runs.parquet
-/// (one row group per chunk, in chunk order), timeseries.parquet when the study keeps them,
-/// and the sensitivity summaries. Fails if any chunk is missing.
+/// (in chunk order), timeseries.parquet when the study keeps them, and the sensitivity
+/// summaries. Fails if any chunk is missing.
 pub fn assemble(study: &Study, dirs: &[PathBuf], out: &Path) -> Result<Summary, RunError> {
     let m = manifest(study);
     let find = |kind: &str, c: usize| dirs.iter().map(|d| chunk_path(d, kind, c)).find(|p| p.exists());
-    let missing: Vec<usize> = (0..m.chunks).filter(|&c| find("runs", c).is_none()).collect();
-    if !missing.is_empty() {
-        return Err(RunError::Mismatch(format!(
-            "{} of {} chunks are missing (first: {}); run the remaining shards or rerun with --resume",
-            missing.len(),
-            m.chunks,
-            missing[0]
-        )));
+    let runs: Vec<Option<PathBuf>> = (0..m.chunks).map(|c| find("runs", c)).collect();
+    let missing: Vec<usize> = (0..m.chunks).filter(|&c| runs[c].is_none()).collect();
+    if let Some(&first) = missing.first() {
+        return Err(RunError::MissingChunks { missing: missing.len(), total: m.chunks, first });
     }
-    let study_json = serde_json::to_string(study).expect("a study serialises");
-    let gsa_spec = crate::gsa::GsaSpec::of(study);
-    let mut metadata = vec![
-        ("dhis.version", DHIS_VERSION.to_string()),
-        ("dhis.model_spec_sections", MODEL_SPEC_SECTIONS.to_string()),
-        ("dhis.study", study_json),
-        (
-            "dhis.layout",
-            "one row per design point, suspension, analysis and ride mode; see docs/results-schema.md".into(),
-        ),
-    ];
-    if let Some(spec) = &gsa_spec {
-        metadata.push(("dhis.gsa", serde_json::to_string(spec).expect("a spec serialises")));
-    }
-    let runs: Vec<PathBuf> = (0..m.chunks).map(|c| find("runs", c).expect("checked above")).collect();
-    concat_parquet(&runs, &out.join("runs.parquet"), &metadata)?;
+    let runs: Vec<PathBuf> = runs.into_iter().flatten().collect();
+    let rows = expected_rows(study);
+    concat_parquet(
+        &runs,
+        &out.join("runs.parquet"),
+        schema::runs(),
+        study_metadata(study, schema::runs(), Some(rows)),
+    )?;
     if study.timeseries {
         let ts: Vec<PathBuf> = (0..m.chunks).filter_map(|c| find("timeseries", c)).collect();
-        concat_parquet(&ts, &out.join("timeseries.parquet"), &metadata)?;
+        concat_parquet(
+            &ts,
+            &out.join("timeseries.parquet"),
+            schema::timeseries(),
+            study_metadata(study, schema::timeseries(), None),
+        )?;
     }
     let mut summary = Summary { chunks: m.chunks, ..Summary::default() };
     count_statuses(&out.join("runs.parquet"), &mut summary)?;
-    if let Some(spec) = sensitivity::OatSpec::of(study) {
-        sensitivity::write(&spec, &out.join("runs.parquet"), out)?;
-    }
-    if let Some(spec) = &gsa_spec {
-        crate::gsa::write(spec, &out.join("runs.parquet"), out)?;
-    }
+    analysis::write_summaries(study, out)?;
     Ok(summary)
 }
 
-/// Copies the batches of `parts`, in order, into one Parquet file at `path`, one row group per
-/// part, written beside the final path and renamed into place.
-fn concat_parquet(parts: &[PathBuf], path: &Path, metadata: &[(&str, String)]) -> Result<(), TableError> {
-    let pq = |p: &Path| {
-        let p = p.to_path_buf();
-        move |source| TableError::Parquet { path: p, source }
-    };
-    let io = |p: &Path| {
-        let p = p.to_path_buf();
-        move |source| TableError::Io { path: p, source }
-    };
-    let tmp = partial_path(path);
-    let props = writer_properties(metadata);
-    let mut writer: Option<ArrowWriter<File>> = None;
+/// Copies the batches of `parts`, in order, into one Parquet file at `path` with the final
+/// schema metadata; row groups follow [`io::ROW_GROUP_ROWS`], whatever the parts' sizes.
+fn concat_parquet(
+    parts: &[PathBuf],
+    path: &Path,
+    layout: &'static schema::Layout,
+    metadata: Vec<(String, String)>,
+) -> Result<(), FileError> {
+    let schema = layout.arrow_schema(&metadata);
+    let mut sink = ParquetSink::create(path, schema.clone())?;
     for part in parts {
-        let reader = ParquetRecordBatchReaderBuilder::try_new(File::open(part).map_err(io(part))?).map_err(pq(part))?;
-        let schema = reader.schema().clone();
-        if writer.is_none() {
-            let file = File::create(&tmp).map_err(io(&tmp))?;
-            writer = Some(ArrowWriter::try_new(file, schema, Some(props.clone())).map_err(pq(path))?);
+        let (_, batches) = io::batches(part)?;
+        for batch in batches {
+            let batch = batch?;
+            let batch = arrow::record_batch::RecordBatch::try_new(schema.clone(), batch.columns().to_vec())
+                .map_err(|source| FileError::Arrow { layout: layout.name, source })?;
+            sink.write(&batch)?;
         }
-        let w = writer.as_mut().expect("created above");
-        for batch in reader.build().map_err(pq(part))? {
-            w.write(&batch.map_err(|e| pq(part)(e.into()))?).map_err(pq(path))?;
-        }
-        w.flush().map_err(pq(path))?;
     }
-    if let Some(w) = writer {
-        w.close().map_err(pq(path))?;
-        fs::rename(&tmp, path).map_err(io(path))?;
-    }
-    Ok(())
+    sink.finish()
 }
 
 /// Every row of design point `i`, plus its handling time series when the study keeps them.
-fn run_point(study: &Study, columns: &[&'static str], i: usize, grid: Option<&RideGrid>) -> (Vec<Row>, Vec<Series>) {
+fn run_point(study: &Study, params: &[Parameter], i: usize, grid: Option<&RideGrid>) -> (Vec<RunRow>, Vec<Series>) {
     let (axis, assignments) = study.design.point(i);
     let role = study.design.role(i);
-    let mut params = study.params.clone();
-    for (name, value) in &assignments {
-        params.set(name, *value).expect("design values were validated");
-    }
+    let setup = study.point_setup(i);
+    let fallback = study.setup();
+    let used = setup.as_ref().unwrap_or(&fallback);
     // Assigned parameters are recorded as designed, not read back: ΔA_f and λ_Af are derived
     // from the two areas, and the round trip would perturb them in the last bit (enough for a
     // Morris step to seem to move two factors).
-    let values: Vec<f64> = columns
+    let values: Arc<[Option<f64>]> = params
         .iter()
-        .map(|c| {
-            assignments.iter().find(|(n, _)| n == c).map_or_else(|| params.get(c).expect("registry names"), |a| a.1)
-        })
+        .map(|p| assignments.iter().find(|(n, _)| *n == p.name()).map(|a| a.1).or_else(|| p.get(used)))
         .collect();
     let run = i as u64;
     let mut rows = Vec::new();
     let mut series = Vec::new();
-    let row = |suspension, analysis, mode| Row {
+    let row = |suspension, analysis, mode| RunRow {
         run,
         suspension,
         analysis,
@@ -389,44 +377,50 @@ fn run_point(study: &Study, columns: &[&'static str], i: usize, grid: Option<&Ri
         axis,
         role: role.clone(),
         values: values.clone(),
+        manoeuvre_kind: used.manoeuvre.kind(),
+        integrator: study.integrator,
+        ride_settings: study.ride,
         handling: None,
         ride: None,
         rhs_evals: None,
-        status: "ok",
-        message: String::new(),
+        status: Status::Ok,
+        message: None,
+    };
+    let failed = |r: RunRow, message: String| RunRow { status: Status::Failed, message: Some(message), ..r };
+    let modes_of = |analysis| -> Vec<Option<Mode>> {
+        if analysis == Analysis::Ride { study.modes.iter().copied().map(Some).collect() } else { vec![None] }
     };
     for &s in &study.suspensions {
-        let model = Model::new(&params, s);
+        let model =
+            setup.as_ref().map_err(|e| e.to_string()).and_then(|p| Model::new(&p.params, s).map_err(|e| e.to_string()));
         for &analysis in &study.analyses {
             match (analysis, &model) {
                 (_, Err(e)) => {
-                    let modes: Vec<Option<Mode>> = if analysis == Analysis::Ride {
-                        study.modes.iter().copied().map(Some).collect()
-                    } else {
-                        vec![None]
-                    };
-                    for mode in modes {
-                        rows.push(Row { status: "failed", message: e.to_string(), ..row(s, analysis, mode) });
+                    for mode in modes_of(analysis) {
+                        rows.push(failed(row(s, analysis, mode), e.clone()));
                     }
                 }
                 (Analysis::Handling, Ok(model)) => {
                     let mut samples = Vec::new();
-                    let r = run_handling(model, &study.manoeuvre, study.integrator, None, |x| {
+                    let r = run_handling(model, &used.manoeuvre, study.integrator, None, |x| {
                         if study.timeseries {
                             samples.push(*x);
                         }
                     });
-                    let mut out =
-                        Row { handling: r.metrics, rhs_evals: Some(r.stats.rhs_evals), ..row(s, analysis, None) };
-                    (out.status, out.message) = match &r.status {
-                        RunStatus::Ok => ("ok", String::new()),
-                        RunStatus::Warning(m) => ("warning", m.clone()),
-                        RunStatus::Failed(m) => ("failed", m.clone()),
+                    let base = RunRow { rhs_evals: Some(r.stats.rhs_evals), ..row(s, analysis, None) };
+                    let out = match (&r.status, r.metrics) {
+                        (RunStatus::Failed(m), _) => failed(base, m.clone()),
+                        (_, None) => failed(base, "the run produced no metrics".to_string()),
+                        (_, Some(metrics)) if study.forbid_wheel_lift && metrics.wheel_lift => {
+                            failed(base, format!("wheel lift, which the study forbids ({})", r.status.message()))
+                        }
+                        (status, Some(metrics)) => RunRow {
+                            handling: Some(metrics),
+                            status: if matches!(status, RunStatus::Warning(_)) { Status::Warning } else { Status::Ok },
+                            message: (!status.message().is_empty()).then(|| status.message().to_string()),
+                            ..base
+                        },
                     };
-                    if study.forbid_wheel_lift && r.metrics.is_some_and(|m| m.wheel_lift) {
-                        out.status = "failed";
-                        out.message = format!("wheel lift, which the study forbids ({})", out.message);
-                    }
                     rows.push(out);
                     if study.timeseries {
                         series.push((run, s, samples));
@@ -434,10 +428,10 @@ fn run_point(study: &Study, columns: &[&'static str], i: usize, grid: Option<&Ri
                 }
                 (Analysis::Ride, Ok(model)) => {
                     let own_grid;
-                    let grid = match grid.filter(|g| g.speed_m_s == params.speed_m_s()) {
+                    let grid = match grid.filter(|g| g.speed_m_s == used.params.speed_m_s()) {
                         Some(g) => Ok(g),
                         None => {
-                            own_grid = RideGrid::new(&study.ride, params.speed_m_s());
+                            own_grid = RideGrid::new(&study.ride, used.params.speed_m_s());
                             own_grid.as_ref().map_err(|e| e.to_string())
                         }
                     };
@@ -445,106 +439,15 @@ fn run_point(study: &Study, columns: &[&'static str], i: usize, grid: Option<&Ri
                         .and_then(|g| Ride::new(model).map(|r| r.sigma(g, &study.modes)).map_err(|e| e.to_string()))
                     {
                         Ok(sigmas) => rows.extend(
-                            sigmas.into_iter().map(|sg| Row { ride: Some(sg), ..row(s, analysis, Some(sg.mode)) }),
+                            sigmas.into_iter().map(|sg| RunRow { ride: Some(sg), ..row(s, analysis, Some(sg.mode)) }),
                         ),
-                        Err(msg) => rows.extend(study.modes.iter().map(|&m| Row {
-                            status: "failed",
-                            message: msg.clone(),
-                            ..row(s, analysis, Some(m))
-                        })),
+                        Err(msg) => {
+                            rows.extend(study.modes.iter().map(|&m| failed(row(s, analysis, Some(m)), msg.clone())))
+                        }
                     }
                 }
             }
         }
     }
     (rows, series)
-}
-
-/// Handling metric columns: (name, unit, description, accessor).
-pub const HANDLING_METRICS: [MetricColumn<HandlingMetrics>; 8] = [
-    ("roll_amplitude_deg", "deg", "roll amplitude (max - min)/2", |m| m.roll_amplitude_deg),
-    ("roll_peak_deg", "deg", "peak |roll|", |m| m.roll_peak_deg),
-    ("ftz1_amplitude_n", "N", "left-front tyre force amplitude (max - min)/2", |m| m.ftz1_amplitude_n),
-    ("ftz1_peak_deviation_n", "N", "peak |F_tz1 - F_z0|", |m| m.ftz1_peak_deviation_n),
-    ("lateral_acc_peak_m_s2", "m/s^2", "peak |a_y| at the sprung CG", |m| m.lateral_acc_peak_m_s2),
-    ("yaw_rate_peak_deg_s", "deg/s", "peak |yaw rate|", |m| m.yaw_rate_peak_deg_s),
-    ("ltr_peak", "1", "peak |load transfer ratio|", |m| m.ltr_peak),
-    ("min_chamber_pressure_mpa", "MPa", "lowest chamber pressure (null for S-I)", |m| {
-        m.min_chamber_pressure_mpa.unwrap_or(f64::NAN)
-    }),
-];
-
-/// Ride metric columns.
-pub const RIDE_METRICS: [MetricColumn<RideSigma>; 6] = [
-    ("sigma_x_m_s2", "m/s^2", "Wd-weighted rms a_x", |r| r.x_m_s2),
-    ("sigma_y_m_s2", "m/s^2", "Wd-weighted rms a_y", |r| r.y_m_s2),
-    ("sigma_z_m_s2", "m/s^2", "Wk-weighted rms a_z", |r| r.z_m_s2),
-    ("sigma_roll_rad_s2", "rad/s^2", "We-weighted rms roll acceleration", |r| r.roll_rad_s2),
-    ("sigma_pitch_rad_s2", "rad/s^2", "We-weighted rms pitch acceleration", |r| r.pitch_rad_s2),
-    ("sigma_aw_m_s2", "m/s^2", "total sqrt(sum k^2 sigma^2) over x, y, z", |r| r.total_m_s2),
-];
-
-fn runs_table(columns: &[&'static str], rows: &[Row]) -> Table {
-    let mut t = Table::new();
-    t.u64("run", "design-point index", rows.iter().map(|r| r.run))
-        .str("suspension", "S-I, S-II or S-III", rows.iter().map(|r| r.suspension.label()))
-        .str("analysis", "handling or ride", rows.iter().map(|r| r.analysis.name()))
-        .opt_str("mode", "ride excitation mode (null for handling)", rows.iter().map(|r| r.mode.map(Mode::name)))
-        .opt_str("axis", "the parameter this one-at-a-time point sweeps", rows.iter().map(|r| r.axis))
-        .opt_u64(
-            "base",
-            "Sobol designs: base sample of this row (null otherwise)",
-            rows.iter().map(|r| match r.role {
-                PointRole::Sobol { base, .. } => Some(base),
-                _ => None,
-            }),
-        )
-        .opt_str(
-            "role",
-            "Sobol designs: A, B, AB_j or BA_j, j the 1-based factor (null otherwise)",
-            rows.iter().map(|r| match &r.role {
-                PointRole::Sobol { role, .. } => Some(role.as_str()),
-                _ => None,
-            }),
-        )
-        .opt_u64(
-            "trajectory",
-            "Morris designs: trajectory of this row (null otherwise)",
-            rows.iter().map(|r| match r.role {
-                PointRole::Morris { trajectory, .. } => Some(trajectory),
-                _ => None,
-            }),
-        )
-        .opt_u64(
-            "step",
-            "Morris designs: step within the trajectory, 0 = its start (null otherwise)",
-            rows.iter().map(|r| match r.role {
-                PointRole::Morris { step, .. } => Some(step),
-                _ => None,
-            }),
-        );
-    for (k, name) in columns.iter().enumerate() {
-        let spec = dhis_model::params::find_param(name).expect("registry names");
-        t.f64(name, spec.unit, spec.description, rows.iter().map(|r| r.values[k]));
-    }
-    for (name, unit, desc, get) in HANDLING_METRICS {
-        t.f64(name, unit, desc, rows.iter().map(|r| r.handling.as_ref().map_or(f64::NAN, get)));
-    }
-    t.opt_bool(
-        "wheel_lift",
-        "a wheel left the ground (null for ride)",
-        rows.iter().map(|r| r.handling.map(|m| m.wheel_lift)),
-    );
-    for (name, unit, desc, get) in RIDE_METRICS {
-        t.f64(name, unit, desc, rows.iter().map(|r| r.ride.as_ref().map_or(f64::NAN, get)));
-    }
-    t.f64(
-        "rhs_evals",
-        "1",
-        "right-hand-side evaluations of the handling run",
-        rows.iter().map(|r| r.rhs_evals.map_or(f64::NAN, |n| n as f64)),
-    )
-    .str("status", "ok, warning or failed", rows.iter().map(|r| r.status))
-    .str("message", "why a run warned or failed (empty when ok)", rows.iter().map(|r| r.message.as_str()));
-    t
 }

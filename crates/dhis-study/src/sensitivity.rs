@@ -1,24 +1,15 @@
 //! One-at-a-time sensitivity g(x) = |x_max − x_min| (the paper's Figures 10 and 13), computed
-//! by streaming `runs.parquet` so it works the same after a merge as after a run.
+//! from `runs.parquet` so it works the same after a merge as after a run.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
-use std::fs::File;
 use std::path::Path;
 
-use arrow::array::{Array, Float64Array, StringArray};
-use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
-
-use crate::runner::{HANDLING_METRICS, RIDE_METRICS, RunError};
+use crate::analysis::{AnalysisError, rank_rows, write_sensitivity};
+use crate::io::{FileError, Frame};
+use crate::records::{SensitivityRow, Status};
+use crate::schema::{self, col};
 use crate::study::{Design, Study};
-use crate::table::{Table, TableError, write_parquet};
-use crate::{DHIS_VERSION, MODEL_SPEC_SECTIONS};
-
-/// (suspension, analysis, mode, metric, parameter).
-type Key = (String, String, String, &'static str, String);
-
-/// Keys grouped by (analysis, mode, metric, suspension), each with its g.
-type Groups<'a> = BTreeMap<(&'a str, &'a str, &'a str, &'a str), Vec<(&'a Key, f64)>>;
 
 /// Range of one metric over one swept axis.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -29,6 +20,10 @@ pub struct Spread {
     pub max: f64,
     /// Runs (ok or warning) it was taken over.
     pub points: u64,
+    /// Of those, runs with status warning.
+    pub warned: u64,
+    /// Runs of the sweep left out because they failed.
+    pub failed: u64,
 }
 
 impl Spread {
@@ -38,48 +33,57 @@ impl Spread {
     }
 }
 
+/// (suspension, analysis, mode, metric, parameter), in the order first seen.
+pub type Key = (String, String, Option<String>, &'static str, String);
+
 /// g(x) of every metric over every axis of a one-at-a-time `runs.parquet`, skipping failed
-/// runs and null metrics.
-pub fn spreads(runs: &Path) -> Result<BTreeMap<Key, Spread>, TableError> {
-    let pq = |source| TableError::Parquet { path: runs.to_path_buf(), source };
-    let file = File::open(runs).map_err(|source| TableError::Io { path: runs.to_path_buf(), source })?;
-    let mut out: BTreeMap<Key, Spread> = BTreeMap::new();
-    let metrics: Vec<&'static str> =
-        HANDLING_METRICS.iter().map(|m| m.0).chain(RIDE_METRICS.iter().map(|m| m.0)).collect();
-    for batch in ParquetRecordBatchReaderBuilder::try_new(file).map_err(pq)?.build().map_err(pq)? {
-        let batch = batch.map_err(|e| pq(e.into()))?;
-        let text =
-            |name: &str| batch.column_by_name(name).and_then(|c| c.as_any().downcast_ref::<StringArray>().cloned());
-        let (Some(susp), Some(analysis), Some(mode), Some(axis), Some(status)) =
-            (text("suspension"), text("analysis"), text("mode"), text("axis"), text("status"))
-        else {
-            continue;
-        };
-        for &metric in &metrics {
-            let Some(values) =
-                batch.column_by_name(metric).and_then(|c| c.as_any().downcast_ref::<Float64Array>().cloned())
-            else {
+/// runs and null metrics, keyed in the order the keys first appear (the study's order).
+pub fn spreads(runs: &Path) -> Result<Vec<(Key, Spread)>, FileError> {
+    let metrics: Vec<&'static str> = schema::metrics().map(|m| m.name).collect();
+    let mut names = vec![col::SUSPENSION, col::ANALYSIS, col::MODE, col::AXIS, col::STATUS];
+    names.extend(metrics.iter().copied());
+    let f = Frame::read(runs, Some(&names))?;
+    let (susp, analysis, mode, axis, status) = (
+        f.text(col::SUSPENSION)?,
+        f.text(col::ANALYSIS)?,
+        f.text(col::MODE)?,
+        f.text(col::AXIS)?,
+        f.text(col::STATUS)?,
+    );
+    let mut out: Vec<(Key, Spread)> = Vec::new();
+    let mut index: BTreeMap<Key, usize> = BTreeMap::new();
+    let text = |v: &Option<std::sync::Arc<str>>| v.as_deref().unwrap_or_default().to_string();
+    for &metric in &metrics {
+        let values = f.float(metric)?;
+        // A metric that no row of an analysis has (ride metrics of handling rows) is not a key.
+        for i in 0..f.len() {
+            let Some(ax) = axis[i].as_deref() else { continue };
+            let st = status[i].as_deref().and_then(Status::parse).unwrap_or(Status::Failed);
+            let applies =
+                schema::HANDLING_METRICS.iter().any(|m| m.0.name == metric) == (text(&analysis[i]) == "handling");
+            if !applies {
                 continue;
-            };
-            for i in 0..batch.num_rows() {
-                if status.value(i) == "failed" || axis.is_null(i) || values.is_null(i) {
-                    continue;
+            }
+            let key: Key =
+                (text(&susp[i]), text(&analysis[i]), mode[i].as_deref().map(str::to_string), metric, ax.to_string());
+            let k = *index.entry(key.clone()).or_insert_with(|| {
+                out.push((key, Spread { min: f64::INFINITY, max: f64::NEG_INFINITY, points: 0, warned: 0, failed: 0 }));
+                out.len() - 1
+            });
+            let s = &mut out[k].1;
+            match (st, values[i]) {
+                (Status::Failed, _) | (_, None) => s.failed += 1,
+                (st, Some(v)) => {
+                    s.min = s.min.min(v);
+                    s.max = s.max.max(v);
+                    s.points += 1;
+                    s.warned += u64::from(st == Status::Warning);
                 }
-                let key = (
-                    susp.value(i).to_string(),
-                    analysis.value(i).to_string(),
-                    if mode.is_null(i) { String::new() } else { mode.value(i).to_string() },
-                    metric,
-                    axis.value(i).to_string(),
-                );
-                let v = values.value(i);
-                let s = out.entry(key).or_insert(Spread { min: v, max: v, points: 0 });
-                s.min = s.min.min(v);
-                s.max = s.max.max(v);
-                s.points += 1;
             }
         }
     }
+    // A metric null on every row (the S-I chamber pressure) has no spread.
+    out.retain(|(_, s)| s.points > 0);
     Ok(out)
 }
 
@@ -122,84 +126,79 @@ impl OatSpec {
 }
 
 /// Writes `sensitivity.parquet` and `sensitivity.md` into `out` from a one-at-a-time `runs`.
-pub fn write(spec: &OatSpec, runs: &Path, out: &Path) -> Result<(), RunError> {
+pub fn write(spec: &OatSpec, runs: &Path, out: &Path, study_json: &str) -> Result<(), AnalysisError> {
     let spreads = spreads(runs)?;
-    // Rank parameters per (suspension, analysis, mode, metric), largest g first.
-    let mut rank: BTreeMap<&Key, u64> = BTreeMap::new();
-    // Grouped by (analysis, mode, metric, suspension) so the summary reads section by section.
-    let mut groups: Groups<'_> = BTreeMap::new();
-    for (k, s) in &spreads {
-        groups.entry((k.1.as_str(), k.2.as_str(), k.3, k.0.as_str())).or_default().push((k, s.g()));
-    }
-    for members in groups.values_mut() {
-        members.sort_by(|a, b| b.1.total_cmp(&a.1).then_with(|| a.0.4.cmp(&b.0.4)));
-        // Equal spreads share a rank (S-I, which no hydraulic parameter touches, ranks all 1).
-        for (k, g) in members.iter() {
-            rank.insert(k, 1 + members.iter().filter(|(_, other)| other > g).count() as u64);
-        }
-    }
-    let rows: Vec<(&Key, &Spread)> = spreads.iter().collect();
-    let mut t = Table::new();
-    t.str("suspension", "S-I, S-II or S-III", rows.iter().map(|r| r.0.0.as_str()))
-        .str("analysis", "handling or ride", rows.iter().map(|r| r.0.1.as_str()))
-        .opt_str(
-            "mode",
-            "ride mode (null for handling)",
-            rows.iter().map(|r| (!r.0.2.is_empty()).then_some(r.0.2.as_str())),
-        )
-        .str("metric", "metric column of runs.parquet", rows.iter().map(|r| r.0.3))
-        .str("parameter", "swept parameter", rows.iter().map(|r| r.0.4.as_str()))
-        .f64("g", "unit of the metric", "g(x) = |x_max - x_min| over the sweep", rows.iter().map(|r| r.1.g()))
-        .f64("min", "unit of the metric", "smallest value over the sweep", rows.iter().map(|r| r.1.min))
-        .f64("max", "unit of the metric", "largest value over the sweep", rows.iter().map(|r| r.1.max))
-        .u64("points", "runs the spread is taken over (failed runs excluded)", rows.iter().map(|r| r.1.points))
-        .u64(
-            "rank",
-            "1 = largest g for this suspension, analysis, mode and metric; equal g share a rank",
-            rows.iter().map(|r| rank[r.0]),
-        );
-    let meta = [
-        ("dhis.version", DHIS_VERSION.to_string()),
-        ("dhis.model_spec_sections", MODEL_SPEC_SECTIONS.to_string()),
-        ("dhis.study_name", spec.name.clone()),
-    ];
-    write_parquet(&out.join("sensitivity.parquet"), &t.into_batch()?, &meta)?;
-    let md = markdown(spec, &spreads, &groups);
-    let path = out.join("sensitivity.md");
-    let tmp = crate::table::partial_path(&path);
-    std::fs::write(&tmp, md)
-        .and_then(|_| std::fs::rename(&tmp, &path))
-        .map_err(|source| TableError::Io { path, source })?;
+    let mut rows: Vec<SensitivityRow> = spreads
+        .iter()
+        .map(|((susp, analysis, mode, metric, parameter), s)| SensitivityRow {
+            suspension: susp.clone(),
+            analysis: analysis.clone(),
+            mode: mode.clone(),
+            metric,
+            method: "oat",
+            statistic: "g",
+            parameter: parameter.clone(),
+            parameter2: None,
+            value: s.g(),
+            conf: None,
+            low: None,
+            high: None,
+            min: Some(s.min),
+            max: Some(s.max),
+            samples: s.points,
+            dropped: s.failed,
+            warned: s.warned,
+            rank: 0,
+        })
+        .collect();
+    // Largest g first; equal spreads share a rank (S-I, which no hydraulic parameter touches,
+    // ranks all 1).
+    rank_rows(&mut rows, |r| r.value);
+    let md = markdown(spec, &rows);
+    write_sensitivity(&spec.name, study_json, &rows, &md, out)?;
     Ok(())
 }
 
-fn markdown(spec: &OatSpec, spreads: &BTreeMap<Key, Spread>, groups: &Groups<'_>) -> String {
+fn markdown(spec: &OatSpec, rows: &[SensitivityRow]) -> String {
     let params: Vec<&str> = spec.axes.iter().map(String::as_str).collect();
     let mut md = format!("# Sensitivity of {}: g(x) = |x_max − x_min|\n\n{}\n\n", spec.name, spec.description);
-    let mut section = (String::new(), String::new());
-    for ((analysis, mode, metric, susp), members) in groups {
-        if section != (analysis.to_string(), mode.to_string()) {
-            section = (analysis.to_string(), mode.to_string());
-            let title = if mode.is_empty() { analysis.to_string() } else { format!("{analysis}, {mode}") };
+    let mut section: Option<(String, Option<String>)> = None;
+    let mut seen: Vec<(&str, &str, Option<&str>, &str)> = Vec::new();
+    for r in rows {
+        let case = (r.analysis.as_str(), r.suspension.as_str(), r.mode.as_deref(), r.metric);
+        if seen.contains(&case) {
+            continue;
+        }
+        seen.push(case);
+        let this = (r.analysis.clone(), r.mode.clone());
+        if section.as_ref() != Some(&this) {
+            let title = match &r.mode {
+                None => r.analysis.clone(),
+                Some(m) => format!("{}, {m}", r.analysis),
+            };
             let _ = writeln!(md, "\n## {title}\n");
             let _ = writeln!(md, "| metric | suspension | {} | ranking |", params.join(" | "));
             let _ = writeln!(md, "|---|---|{}---|", "---:|".repeat(params.len()));
+            section = Some(this);
         }
+        let members: Vec<&SensitivityRow> = rows
+            .iter()
+            .filter(|o| (o.analysis.as_str(), o.suspension.as_str(), o.mode.as_deref(), o.metric) == case)
+            .collect();
         let cells: Vec<String> = params
             .iter()
-            .map(|p| {
-                let key = (susp.to_string(), analysis.to_string(), mode.to_string(), *metric, p.to_string());
-                spreads.get(&key).map_or("–".into(), |s| format!("{:.4e}", s.g()))
-            })
+            .map(|p| members.iter().find(|o| o.parameter == *p).map_or("–".into(), |o| format!("{:.4e}", o.value)))
             .collect();
+        let mut sorted = members.clone();
+        sorted.sort_by(|a, b| b.value.total_cmp(&a.value).then_with(|| a.parameter.cmp(&b.parameter)));
         let mut ranking = String::new();
-        for (i, (k, g)) in members.iter().enumerate() {
+        for (i, o) in sorted.iter().enumerate() {
             if i > 0 {
-                ranking.push_str(if *g == members[i - 1].1 { " = " } else { " > " });
+                ranking.push_str(if o.value == sorted[i - 1].value { " = " } else { " > " });
             }
-            ranking.push_str(&k.4);
+            ranking.push_str(&o.parameter);
         }
-        let _ = writeln!(md, "| {metric} | {susp} | {} | {ranking} |", cells.join(" | "));
+        let _ = writeln!(md, "| {} | {} | {} | {ranking} |", r.metric, r.suspension, cells.join(" | "));
     }
     md
 }

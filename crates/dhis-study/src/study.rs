@@ -6,9 +6,8 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 
 use dhis_gsa::{Matrix, MorrisDesign, SaltelliDesign};
-use dhis_model::manoeuvre::MANOEUVRE_PARAMETERS;
-use dhis_model::params::{PARAMETERS, nearest};
-use dhis_model::{Integrator, Manoeuvre, Params, Suspension};
+use dhis_model::registry::{self, Setup, SetupError};
+use dhis_model::{Integrator, Manoeuvre, Params, Suspension, TABLE3};
 use dhis_ride::{AxisFactors, Band, Mode, RideSettings, RoadClass, RoadProfile};
 use serde::{Deserialize, Serialize};
 use toml::Spanned;
@@ -31,9 +30,9 @@ pub struct StudyError {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Analysis {
-    /// The sine-steer handling run of model-spec §8.
+    /// The handling run of docs/model.md §8.
     Handling,
-    /// Frequency-domain ride comfort of model-spec §9.
+    /// Frequency-domain ride comfort of docs/model.md §9.
     Ride,
 }
 
@@ -310,14 +309,6 @@ pub struct StudySource {
     pub text: String,
 }
 
-/// Table 3 of the paper: the four DHIS parameters and their ranges.
-pub const TABLE3: [(&str, f64, f64); 4] = [
-    ("hydraulics.p0_mpa", 0.0, 4.0),
-    ("hydraulics.delta_a_f_cm2", 1.0, 13.0),
-    ("hydraulics.lambda_a_f", 0.1, 0.8),
-    ("hydraulics.r_g12_pa_s_per_m3", 0.0, 4.6e8),
-];
-
 /// Most handling time series a study may keep (they are held in memory).
 const MAX_TIMESERIES_POINTS: usize = 100;
 
@@ -441,27 +432,44 @@ impl Source<'_> {
     }
 }
 
-/// Every dotted name a study baseline or `--set` accepts: model, then manoeuvre parameters.
-pub fn all_names() -> impl Iterator<Item = &'static str> {
-    PARAMETERS.iter().map(|s| s.name).chain(MANOEUVRE_PARAMETERS.iter().copied())
-}
-
 /// "unknown parameter `name`", with the nearest valid name when one is close.
 pub fn unknown_name(name: &str) -> String {
-    let hint = nearest(name, all_names()).map(|s| format!(" (did you mean `{s}`?)")).unwrap_or_default();
-    format!("unknown parameter `{name}`{hint}")
+    SetupError::Unknown { name: name.to_string(), suggestion: registry::nearest(name, registry::names()) }.to_string()
 }
 
-/// Resolves a swept parameter name to its registry entry (model parameters only).
+/// Resolves a parameter name of a baseline, axis, factor or column to its registry entry.
 fn param_name(src: &Source<'_>, name: &Spanned<String>) -> Result<&'static str, StudyError> {
-    PARAMETERS
-        .iter()
-        .find(|p| p.name == name.get_ref())
-        .map(|p| p.name)
-        .ok_or_else(|| src.at(name, unknown_name(name.get_ref())))
+    registry::find(name.get_ref()).map(|p| p.name()).map_err(|e| src.at(name, e))
 }
 
 impl Study {
+    /// The baseline parameters and manoeuvre.
+    pub fn setup(&self) -> Setup {
+        Setup { params: self.params.clone(), manoeuvre: self.manoeuvre.clone() }
+    }
+
+    /// The study as canonical JSON: every setting with its defaults filled in, in a fixed key
+    /// order, without the path or the comments of the file it came from.
+    pub fn canonical_json(&self) -> String {
+        serde_json::to_string(self).unwrap_or_default()
+    }
+
+    /// The study's identity: [`crate::content_hash`] of [`Study::canonical_json`].
+    pub fn hash(&self) -> String {
+        crate::content_hash(&self.canonical_json())
+    }
+
+    /// The setup of design point `i`: the baseline with the point's assignments applied.
+    pub fn point_setup(&self, i: usize) -> Result<Setup, SetupError> {
+        let (_, assignments) = self.design.point(i);
+        let mut s = self.setup();
+        for (n, v) in &assignments {
+            s.set(n, *v)?;
+        }
+        s.validate()?;
+        Ok(s)
+    }
+
     /// Reads and validates the study file at `path`.
     pub fn load(path: &Path) -> Result<Self, StudyError> {
         let text = std::fs::read_to_string(path).map_err(|e| StudyError {
@@ -500,19 +508,14 @@ impl Study {
         if modes.is_empty() {
             modes = Mode::PAPER.to_vec();
         }
-        let mut params = Params::default();
-        let mut manoeuvre = Manoeuvre::default();
+        // Names are resolved and ranges checked per key; the cross-field rules (area order, the
+        // sample grid) once every key is assigned, so the order of the keys never matters.
+        let mut base = Setup::default();
         for (name, value) in &raw.baseline {
-            let (n, v) = (name.get_ref().as_str(), *value.get_ref());
-            if n.starts_with("manoeuvre.") {
-                manoeuvre.set(n, v).map_err(|e| src.at(value, e))?;
-            } else if PARAMETERS.iter().any(|p| p.name == n) {
-                params.set(n, v).map_err(|e| src.at(value, e))?;
-            } else {
-                return Err(src.at(name, unknown_name(n)));
-            }
+            let p = registry::find(name.get_ref()).map_err(|e| src.at(name, e))?;
+            p.set(&mut base, *value.get_ref()).map_err(|e| src.at(value, e))?;
         }
-        params.validate().map_err(|e| src.error(0, format!("baseline: {e}")))?;
+        base.validate().map_err(|e| src.error(src.section("baseline"), format!("baseline: {e}")))?;
         let integrator = match raw.integrator {
             Some(i) => {
                 i.validate().map_err(|e| src.error(src.section("integrator"), e))?;
@@ -521,7 +524,7 @@ impl Study {
             None => Integrator::DEFAULT,
         };
         let ride = ride_settings(&src, &raw.road)?;
-        let design = design(&src, &raw.design, &params)?;
+        let design = design(&src, &raw.design, &base)?;
         let sensitivity = sensitivity_settings(&src, raw.sensitivity.as_ref())?;
         if raw.timeseries && design.len() > MAX_TIMESERIES_POINTS {
             return Err(src.error(
@@ -540,8 +543,8 @@ impl Study {
             modes,
             timeseries: raw.timeseries,
             forbid_wheel_lift: raw.forbid_wheel_lift,
-            params,
-            manoeuvre,
+            params: base.params,
+            manoeuvre: base.manoeuvre,
             integrator,
             ride,
             design,
@@ -602,7 +605,7 @@ fn ride_settings(src: &Source<'_>, r: &RawRoad) -> Result<RideSettings, StudyErr
     Ok(s)
 }
 
-fn axis(src: &Source<'_>, raw: &RawAxis, default_points: Option<usize>, base: &Params) -> Result<Axis, StudyError> {
+fn axis(src: &Source<'_>, raw: &RawAxis, default_points: Option<usize>, base: &Setup) -> Result<Axis, StudyError> {
     let a = &raw.name;
     let name = param_name(src, &raw.name)?;
     let values = match (&raw.values, raw.from, raw.to) {
@@ -639,7 +642,7 @@ fn axes(
     src: &Source<'_>,
     raw: &[RawAxis],
     default_points: Option<usize>,
-    base: &Params,
+    base: &Setup,
 ) -> Result<Vec<Axis>, StudyError> {
     let mut out: Vec<Axis> = Vec::new();
     for a in raw {
@@ -652,7 +655,7 @@ fn axes(
     Ok(out)
 }
 
-fn design(src: &Source<'_>, d: &RawDesign, base: &Params) -> Result<Design, StudyError> {
+fn design(src: &Source<'_>, d: &RawDesign, base: &Setup) -> Result<Design, StudyError> {
     let whole = src.section("design");
     let kind = d.kind.get_ref().as_str();
     let allowed: &[&str] = match kind {
@@ -702,7 +705,7 @@ fn design(src: &Source<'_>, d: &RawDesign, base: &Params) -> Result<Design, Stud
                     return Err(src.at(r, format!("unknown ranges `{}`; valid: table3", r.get_ref())));
                 }
                 let n = n.ok_or_else(|| src.at(r, "ranges = \"table3\" needs `points` (at least 2)"))?;
-                for (name, from, to) in TABLE3 {
+                for dhis_model::params::Table3Entry { name, from, to } in TABLE3 {
                     if n < 2 {
                         return Err(src.at(r, format!("points = {n} is outside its valid range [2, inf)")));
                     }
@@ -783,14 +786,14 @@ const MAX_SAMPLED_RUNS: usize = 10_000_000;
 
 /// The factors of a sampled design: `ranges = "table3"` and/or `[[design.factor]]`, each range
 /// valid for the baseline at both ends.
-fn factors(src: &Source<'_>, d: &RawDesign, base: &Params) -> Result<Vec<Factor>, StudyError> {
+fn factors(src: &Source<'_>, d: &RawDesign, base: &Setup) -> Result<Vec<Factor>, StudyError> {
     let whole = src.section("design");
     let mut out: Vec<Factor> = Vec::new();
     if let Some(r) = &d.ranges {
         if r.get_ref() != "table3" {
             return Err(src.at(r, format!("unknown ranges `{}`; valid: table3", r.get_ref())));
         }
-        out.extend(TABLE3.iter().map(|&(name, from, to)| Factor { name, from, to }));
+        out.extend(TABLE3.iter().map(|t| Factor { name: t.name, from: t.from, to: t.to }));
     }
     for f in &d.factor {
         let name = param_name(src, &f.name)?;
@@ -813,7 +816,7 @@ fn factors(src: &Source<'_>, d: &RawDesign, base: &Params) -> Result<Vec<Factor>
     Ok(out)
 }
 
-fn sampled(src: &Source<'_>, d: &RawDesign, kind: &str, base: &Params) -> Result<Design, StudyError> {
+fn sampled(src: &Source<'_>, d: &RawDesign, kind: &str, base: &Setup) -> Result<Design, StudyError> {
     let whole = src.section("design");
     let factors = factors(src, d, base)?;
     let k = factors.len();

@@ -1,0 +1,210 @@
+//! One registry of every named, numeric run input: the model parameters ([`PARAMETERS`]) and
+//! the manoeuvre parameters ([`MANOEUVRE_PARAMETERS`]). Study baselines, design axes and
+//! factors, `--set` and the result columns all resolve names here, once.
+
+use thiserror::Error;
+
+use crate::manoeuvre::{MANOEUVRE_PARAMETERS, Manoeuvre, ManoeuvreError, ManoeuvreParam};
+use crate::params::{PARAMETERS, ParamError, ParamSpec, Params, Range};
+
+/// Everything a handling run is defined by that has a dotted name.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Setup {
+    /// Vehicle, tyre and hydraulic parameters.
+    pub params: Params,
+    /// The handling manoeuvre.
+    pub manoeuvre: Manoeuvre,
+}
+
+/// A registered parameter.
+#[derive(Clone, Copy, Debug)]
+pub enum Parameter {
+    /// A vehicle, tyre or hydraulic parameter.
+    Model(&'static ParamSpec),
+    /// A manoeuvre parameter.
+    Manoeuvre(&'static ManoeuvreParam),
+}
+
+/// Why a name or a value was refused.
+#[derive(Clone, Debug, Error, PartialEq)]
+pub enum SetupError {
+    /// A name that is not registered.
+    #[error(
+        "unknown parameter `{name}`{}; `dhis params` lists every name with its unit and range",
+        .suggestion.map(|s| format!(" (did you mean `{s}`?)")).unwrap_or_default()
+    )]
+    Unknown {
+        /// The name given.
+        name: String,
+        /// The nearest registered name, when one is close (never the name given).
+        suggestion: Option<&'static str>,
+    },
+    /// A model parameter value or set that is out of range.
+    #[error(transparent)]
+    Param(#[from] ParamError),
+    /// A manoeuvre value or set that is out of range.
+    #[error(transparent)]
+    Manoeuvre(#[from] ManoeuvreError),
+}
+
+impl Parameter {
+    /// Dotted name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Parameter::Model(p) => p.name,
+            Parameter::Manoeuvre(p) => p.name,
+        }
+    }
+
+    /// Symbol; `_` starts a subscript.
+    pub fn symbol(self) -> &'static str {
+        match self {
+            Parameter::Model(p) => p.symbol,
+            Parameter::Manoeuvre(p) => p.symbol,
+        }
+    }
+
+    /// Unit of the value.
+    pub fn unit(self) -> &'static str {
+        match self {
+            Parameter::Model(p) => p.unit,
+            Parameter::Manoeuvre(p) => p.unit,
+        }
+    }
+
+    /// What it is.
+    pub fn description(self) -> &'static str {
+        match self {
+            Parameter::Model(p) => p.description,
+            Parameter::Manoeuvre(p) => p.description,
+        }
+    }
+
+    /// Valid values of the parameter on its own (cross-field rules come on top).
+    pub fn range(self) -> Range {
+        match self {
+            Parameter::Model(p) => p.range,
+            Parameter::Manoeuvre(p) => p.range,
+        }
+    }
+
+    /// Whether it is derived from stored fields (ΔA_f, λ_Af, R_g1/R_g2).
+    pub fn derived(self) -> bool {
+        matches!(self, Parameter::Model(p) if p.derived)
+    }
+
+    /// Whether it is a manoeuvre parameter (it defines handling runs only).
+    pub fn is_manoeuvre(self) -> bool {
+        matches!(self, Parameter::Manoeuvre(_))
+    }
+
+    /// The value in `setup`; `None` when it does not apply (a sine-steer parameter of a table).
+    pub fn get(self, setup: &Setup) -> Option<f64> {
+        match self {
+            Parameter::Model(p) => Some((p.get)(&setup.params)),
+            Parameter::Manoeuvre(p) => (p.get)(&setup.manoeuvre),
+        }
+    }
+
+    /// The default value.
+    pub fn default_value(self) -> Option<f64> {
+        self.get(&Setup::default())
+    }
+
+    /// Sets the value after checking it against [`Parameter::range`].
+    pub fn set(self, setup: &mut Setup, value: f64) -> Result<(), SetupError> {
+        match self {
+            Parameter::Model(p) => Ok(setup.params.set(p.name, value)?),
+            Parameter::Manoeuvre(p) => Ok(setup.manoeuvre.set(p.name, value)?),
+        }
+    }
+}
+
+/// Every registered parameter: model parameters in [`PARAMETERS`] order, then manoeuvre ones.
+pub fn parameters() -> impl Iterator<Item = Parameter> {
+    PARAMETERS.iter().map(Parameter::Model).chain(MANOEUVRE_PARAMETERS.iter().map(Parameter::Manoeuvre))
+}
+
+/// Every registered name.
+pub fn names() -> impl Iterator<Item = &'static str> {
+    parameters().map(Parameter::name)
+}
+
+/// Resolves a dotted name.
+pub fn find(name: &str) -> Result<Parameter, SetupError> {
+    parameters()
+        .find(|p| p.name() == name)
+        .ok_or_else(|| SetupError::Unknown { name: name.to_string(), suggestion: nearest(name, names()) })
+}
+
+/// The candidate a mistyped `name` most plausibly meant, never `name` itself: the shortest
+/// candidate that extends it (`vehicle.m_s` → `vehicle.m_s_kg`), else the closest by edit
+/// distance when close enough to be a typo.
+pub fn nearest(name: &str, candidates: impl Iterator<Item = &'static str>) -> Option<&'static str> {
+    let candidates: Vec<&'static str> = candidates.filter(|c| *c != name).collect();
+    if let Some(longer) = candidates.iter().filter(|c| !name.is_empty() && c.starts_with(name)).min_by_key(|c| c.len())
+    {
+        return Some(longer);
+    }
+    candidates
+        .iter()
+        .map(|c| (strsim::levenshtein(name, c), *c))
+        .min_by_key(|(d, _)| *d)
+        .filter(|(d, c)| *d <= (c.len() / 3).max(2))
+        .map(|(_, c)| c)
+}
+
+impl Setup {
+    /// Sets a parameter by dotted name (range checked; cross-field rules wait for
+    /// [`Setup::validate`]).
+    pub fn set(&mut self, name: &str, value: f64) -> Result<(), SetupError> {
+        find(name)?.set(self, value)
+    }
+
+    /// Reads a parameter by dotted name.
+    pub fn get(&self, name: &str) -> Result<Option<f64>, SetupError> {
+        Ok(find(name)?.get(self))
+    }
+
+    /// Checks every range and cross-field rule of the parameters and the manoeuvre.
+    pub fn validate(&self) -> Result<(), SetupError> {
+        self.params.validate()?;
+        self.manoeuvre.validate()?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_name_resolves_and_defaults_are_valid() {
+        Setup::default().validate().unwrap();
+        for p in parameters() {
+            assert_eq!(find(p.name()).unwrap().name(), p.name());
+            let v = p.default_value().unwrap();
+            assert!(p.range().contains(v), "{} default {v} outside {}", p.name(), p.range());
+        }
+    }
+
+    #[test]
+    fn suggestions_extend_the_prefix_and_never_repeat_the_name() {
+        assert_eq!(nearest("vehicle.m_s", names()), Some("vehicle.m_s_kg"));
+        assert_eq!(nearest("hydraulics.p0_mp", names()), Some("hydraulics.p0_mpa"));
+        assert_ne!(nearest("manoeuvre.steer.frequency_hz", names()), Some("manoeuvre.steer.frequency_hz"));
+        assert_eq!(nearest("zzz", names()), None);
+    }
+
+    #[test]
+    fn manoeuvre_cross_field_rules_wait_for_validate() {
+        let mut s = Setup::default();
+        // A duration below the default sample interval, then the interval lowered: valid.
+        s.set("manoeuvre.duration_s", 0.001).unwrap();
+        s.set("manoeuvre.sample_interval_s", 1e-4).unwrap();
+        s.validate().unwrap();
+        s.set("manoeuvre.duration_s", 3600.0).unwrap();
+        s.set("manoeuvre.sample_interval_s", 1e-5).unwrap();
+        assert!(s.validate().unwrap_err().to_string().contains("more than the limit of 1000000"));
+    }
+}

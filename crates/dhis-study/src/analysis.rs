@@ -1,0 +1,185 @@
+//! The sensitivity summaries of a study folder (`sensitivity.parquet`, `sensitivity.md`),
+//! computed from `runs.parquet` alone so they come out the same after a run, a merge or
+//! `dhis analyze`: g(x) for one-at-a-time designs ([`crate::sensitivity`]), Sobol and Morris
+//! indices for sampled ones ([`crate::gsa`]).
+
+use std::path::{Path, PathBuf};
+
+use dhis_gsa::GsaError;
+
+use crate::io::{self, FileError};
+use crate::records::{SensitivityRow, sensitivity_batch};
+use crate::schema::{self, key};
+use crate::study::Study;
+
+/// Why the summaries could not be computed.
+#[derive(Debug, thiserror::Error)]
+pub enum AnalysisError {
+    /// Reading runs.parquet or writing the summaries failed.
+    #[error(transparent)]
+    File(#[from] FileError),
+    /// A file without the metadata dhis writes.
+    #[error("{}: no `{key}` metadata; not a runs.parquet written by dhis run or dhis merge", .path.display())]
+    NoMetadata {
+        /// The file.
+        path: PathBuf,
+        /// The key looked for.
+        key: &'static str,
+    },
+    /// Metadata that does not parse.
+    #[error("{}: `{key}` metadata: {source}", .path.display())]
+    BadMetadata {
+        /// The file.
+        path: PathBuf,
+        /// The key.
+        key: &'static str,
+        /// The parse error.
+        source: serde_json::Error,
+    },
+    /// A design that no summary fits.
+    #[error("{}: a {kind} design has no sensitivity analysis; oat, sobol and morris designs do", .path.display())]
+    NoSummary {
+        /// The file.
+        path: PathBuf,
+        /// Its design kind.
+        kind: String,
+    },
+    /// A runs.parquet holding fewer or more rows than its study.
+    #[error(
+        "{}: holds {found} rows, its study has {expected}; an incomplete file (rerun, or finish it with --resume / dhis merge)",
+        .path.display()
+    )]
+    Incomplete {
+        /// The file.
+        path: PathBuf,
+        /// Rows found.
+        found: u64,
+        /// Rows the study has.
+        expected: u64,
+    },
+    /// Rows that are not in design order.
+    #[error("{}: rows of {group} are not in design order (run {previous} then {run})", .path.display())]
+    OutOfOrder {
+        /// The file.
+        path: PathBuf,
+        /// Suspension, analysis and mode.
+        group: String,
+        /// Previous run.
+        previous: i64,
+        /// This run.
+        run: i64,
+    },
+    /// An estimator refused the data (failed runs under `failed = "fail"`, mismatched blocks).
+    #[error("{study}: {what}: {source}{hint}")]
+    Estimate {
+        /// Study name.
+        study: String,
+        /// Metric, suspension, analysis, mode.
+        what: String,
+        /// The estimator's error.
+        source: GsaError,
+        /// How to proceed.
+        hint: &'static str,
+    },
+}
+
+/// What `dhis analyze` recomputed.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Analyzed {
+    /// g(x) of a one-at-a-time study.
+    Oat,
+    /// Sobol or Morris indices.
+    Gsa(crate::gsa::GsaSummary),
+}
+
+/// Writes the summaries `study`'s design calls for into `dir` from `dir/runs.parquet`.
+pub fn write_summaries(study: &Study, dir: &Path) -> Result<Option<Analyzed>, AnalysisError> {
+    let runs = dir.join("runs.parquet");
+    if let Some(spec) = crate::sensitivity::OatSpec::of(study) {
+        crate::sensitivity::write(&spec, &runs, dir, &study.canonical_json())?;
+        return Ok(Some(Analyzed::Oat));
+    }
+    if let Some(spec) = crate::gsa::GsaSpec::of(study) {
+        return Ok(Some(Analyzed::Gsa(crate::gsa::write(&spec, &runs, dir, &study.canonical_json())?)));
+    }
+    Ok(None)
+}
+
+/// Checks that `runs` holds as many rows as its study says (`dhis.rows`).
+pub fn check_complete(runs: &Path) -> Result<std::collections::BTreeMap<String, String>, AnalysisError> {
+    let (meta, found) = io::read_footer(runs)?;
+    let expected: u64 = meta
+        .get(key::ROWS)
+        .ok_or_else(|| AnalysisError::NoMetadata { path: runs.to_path_buf(), key: key::ROWS })?
+        .parse()
+        .map_err(|_| AnalysisError::NoMetadata { path: runs.to_path_buf(), key: key::ROWS })?;
+    if found != expected {
+        return Err(AnalysisError::Incomplete { path: runs.to_path_buf(), found, expected });
+    }
+    Ok(meta)
+}
+
+/// Recomputes `sensitivity.parquet` and `sensitivity.md` in `dir` from its `runs.parquet`
+/// alone (after a merge, or with other estimation settings), without running the model.
+pub fn analyze(dir: &Path) -> Result<Analyzed, AnalysisError> {
+    let runs = dir.join("runs.parquet");
+    let meta = check_complete(&runs)?;
+    let study_json =
+        meta.get(key::STUDY).ok_or_else(|| AnalysisError::NoMetadata { path: runs.clone(), key: key::STUDY })?.clone();
+    if let Some(text) = meta.get(key::GSA) {
+        let spec: crate::gsa::GsaSpec = serde_json::from_str(text).map_err(|source| AnalysisError::BadMetadata {
+            path: runs.clone(),
+            key: key::GSA,
+            source,
+        })?;
+        return Ok(Analyzed::Gsa(crate::gsa::write(&spec, &runs, dir, &study_json)?));
+    }
+    let study: serde_json::Value = serde_json::from_str(&study_json).map_err(|source| AnalysisError::BadMetadata {
+        path: runs.clone(),
+        key: key::STUDY,
+        source,
+    })?;
+    match crate::sensitivity::OatSpec::from_json(&study) {
+        Some(spec) => {
+            crate::sensitivity::write(&spec, &runs, dir, &study_json)?;
+            Ok(Analyzed::Oat)
+        }
+        None => Err(AnalysisError::NoSummary {
+            path: runs,
+            kind: study.pointer("/design/kind").and_then(|k| k.as_str()).unwrap_or("unknown").to_string(),
+        }),
+    }
+}
+
+/// Writes `rows` as `dir/sensitivity.parquet` and `markdown` as `dir/sensitivity.md`.
+pub fn write_sensitivity(
+    study_name: &str,
+    study_json: &str,
+    rows: &[SensitivityRow],
+    markdown: &str,
+    dir: &Path,
+) -> Result<(), FileError> {
+    let meta = io::metadata(
+        schema::sensitivity(),
+        &[(key::STUDY, study_json.to_string()), (key::STUDY_HASH, crate::content_hash(study_json))],
+    );
+    io::write_parquet(&dir.join("sensitivity.parquet"), &sensitivity_batch(study_name, rows, &meta)?)?;
+    io::write_atomic(&dir.join("sensitivity.md"), markdown.as_bytes())
+}
+
+/// Sets the rank of every row within its (suspension, analysis, mode, metric, statistic): 1 =
+/// largest `score`; equal scores share a rank.
+pub fn rank_rows(rows: &mut [SensitivityRow], score: impl Fn(&SensitivityRow) -> f64) {
+    let same = |a: &SensitivityRow, b: &SensitivityRow| {
+        a.suspension == b.suspension
+            && a.analysis == b.analysis
+            && a.mode == b.mode
+            && a.metric == b.metric
+            && a.statistic == b.statistic
+    };
+    let ranks: Vec<u64> =
+        rows.iter().map(|r| 1 + rows.iter().filter(|o| same(o, r) && score(o) > score(r)).count() as u64).collect();
+    for (r, k) in rows.iter_mut().zip(ranks) {
+        r.rank = k;
+    }
+}

@@ -1,0 +1,908 @@
+//! The result schema: every file dhis writes, its columns (name, type, unit, meaning) in
+//! order, and the metadata keys every file carries. This module is the one place that names
+//! them: the runner, merge, analyze, the report, the CLI and the Python package build and read
+//! columns through it, and `docs/results-schema.md` is generated from it
+//! ([`markdown`]; a test fails when the file is stale).
+//!
+//! `runs.parquet` has one layout for every study: the same columns in the same order whatever
+//! the design, so the results of many studies read as one table. Every parameter that defines a
+//! run is a column holding the value actually used (baseline filled in); a column that does not
+//! apply to a row (a ride setting on a handling row, a metric of a failed run) is null.
+
+use std::fmt::Write as _;
+use std::sync::{Arc, OnceLock};
+
+use arrow::datatypes::{DataType, Field, Schema};
+use dhis_model::registry::{self, Parameter};
+use dhis_model::{HandlingMetrics, Integrator};
+use dhis_ride::RideSigma;
+
+/// Version of the layouts below, recorded in every file (`dhis.schema_version`). Raised when a
+/// column is added, removed, renamed or changes type.
+pub const SCHEMA_VERSION: &str = "2";
+
+/// Metadata keys, in the Arrow schema metadata and the Parquet key-value metadata of every
+/// final file (what `pyarrow.parquet.read_schema(f).metadata` shows).
+pub mod key {
+    /// Which layout the file has: `runs`, `sensitivity`, `timeseries` or `psd`.
+    pub const LAYOUT: &str = "dhis.layout";
+    /// [`super::SCHEMA_VERSION`].
+    pub const SCHEMA_VERSION: &str = "dhis.schema_version";
+    /// The dhis version that wrote the file.
+    pub const VERSION: &str = "dhis.version";
+    /// The git commit dhis was built from (absent when built outside a checkout).
+    pub const COMMIT: &str = "dhis.commit";
+    /// Where the physics the numbers come from is specified (`docs/model.md` and its sections).
+    pub const MODEL: &str = "dhis.model";
+    /// The validated study as canonical JSON (studies; `dhis simulate` and `dhis ride` record
+    /// their inputs in the same key).
+    pub const STUDY: &str = "dhis.study";
+    /// `sha256:` + hex digest of [`STUDY`]: identifies the study whatever path or machine ran it.
+    pub const STUDY_HASH: &str = "dhis.study_hash";
+    /// Rows the file holds when complete (runs.parquet: design points × suspensions × analyses ×
+    /// modes), checked by every reader of a study folder.
+    pub const ROWS: &str = "dhis.rows";
+    /// Sobol and Morris designs: factors, ranges and estimation settings as JSON.
+    pub const GSA: &str = "dhis.gsa";
+    /// Part files only: the chunk a part holds.
+    pub const CHUNK: &str = "dhis.chunk";
+}
+
+/// The reference recorded under [`key::MODEL`].
+pub const MODEL_REFERENCE: &str = "docs/model.md §1-§11";
+
+/// Column names of every layout. Readers use these, never string literals.
+pub mod col {
+    /// Study name.
+    pub const STUDY: &str = "study";
+    /// Design-point index.
+    pub const RUN: &str = "run";
+    /// S-I, S-II or S-III.
+    pub const SUSPENSION: &str = "suspension";
+    /// handling or ride.
+    pub const ANALYSIS: &str = "analysis";
+    /// Ride mode.
+    pub const MODE: &str = "mode";
+    /// Swept parameter of a one-at-a-time point.
+    pub const AXIS: &str = "axis";
+    /// Sobol base sample.
+    pub const BASE: &str = "base";
+    /// Sobol matrix of the row.
+    pub const ROLE: &str = "role";
+    /// Morris trajectory.
+    pub const TRAJECTORY: &str = "trajectory";
+    /// Step within a Morris trajectory.
+    pub const STEP: &str = "step";
+    /// Steering input of a handling run.
+    pub const MANOEUVRE_KIND: &str = "manoeuvre.kind";
+    /// Integrator of a handling run.
+    pub const INTEGRATOR_METHOD: &str = "integrator.method";
+    /// DOPRI5 relative tolerance.
+    pub const INTEGRATOR_RTOL: &str = "integrator.rtol";
+    /// RK4 step.
+    pub const INTEGRATOR_STEP: &str = "integrator.step_s";
+    /// ISO 8608 G_d(n0).
+    pub const ROAD_GD: &str = "road.gd_n0_m3";
+    /// ISO 8608 waviness.
+    pub const ROAD_WAVINESS: &str = "road.waviness";
+    /// Lower band edge.
+    pub const ROAD_BAND_LOW: &str = "road.band_low_hz";
+    /// Upper band edge.
+    pub const ROAD_BAND_HIGH: &str = "road.band_high_hz";
+    /// Frequencies of the grid.
+    pub const ROAD_FREQUENCIES: &str = "road.frequencies";
+    /// Axis factor k_x.
+    pub const ROAD_KX: &str = "road.k_x";
+    /// Axis factor k_y.
+    pub const ROAD_KY: &str = "road.k_y";
+    /// Axis factor k_z.
+    pub const ROAD_KZ: &str = "road.k_z";
+    /// Whether a wheel lifted.
+    pub const WHEEL_LIFT: &str = "wheel_lift";
+    /// Right-hand-side evaluations.
+    pub const RHS_EVALS: &str = "rhs_evals";
+    /// ok, warning or failed.
+    pub const STATUS: &str = "status";
+    /// Why a run warned or failed.
+    pub const MESSAGE: &str = "message";
+    /// Metric column name (sensitivity).
+    pub const METRIC: &str = "metric";
+    /// Unit of the metric (sensitivity).
+    pub const METRIC_UNIT: &str = "metric_unit";
+    /// oat, sobol or morris (sensitivity).
+    pub const METHOD: &str = "method";
+    /// g, S1, ST, S2, mu, mu_star, sigma (sensitivity).
+    pub const STATISTIC: &str = "statistic";
+    /// Factor (sensitivity).
+    pub const PARAMETER: &str = "parameter";
+    /// Second factor of an S2 pair (sensitivity).
+    pub const PARAMETER2: &str = "parameter2";
+    /// Point estimate (sensitivity).
+    pub const VALUE: &str = "value";
+    /// Unit of value, conf, low, high (sensitivity).
+    pub const VALUE_UNIT: &str = "value_unit";
+    /// Bootstrap half-width (sensitivity).
+    pub const CONF: &str = "conf";
+    /// Lower bootstrap bound (sensitivity).
+    pub const LOW: &str = "low";
+    /// Upper bootstrap bound (sensitivity).
+    pub const HIGH: &str = "high";
+    /// Smallest metric value of a sweep (sensitivity).
+    pub const MIN: &str = "min";
+    /// Largest metric value of a sweep (sensitivity).
+    pub const MAX: &str = "max";
+    /// Runs, base samples or trajectories used (sensitivity).
+    pub const SAMPLES: &str = "samples";
+    /// Base samples or trajectories dropped (sensitivity).
+    pub const DROPPED: &str = "dropped";
+    /// Warned runs that entered the estimate (sensitivity).
+    pub const WARNED: &str = "warned";
+    /// Rank (sensitivity).
+    pub const RANK: &str = "rank";
+    /// Time (timeseries).
+    pub const T: &str = "t_s";
+    /// Frequency (psd).
+    pub const FREQUENCY: &str = "frequency_hz";
+    /// Weighted output (psd).
+    pub const OUTPUT: &str = "output";
+    /// One-sided PSD (psd).
+    pub const PSD: &str = "psd";
+}
+
+/// Metric column names of runs.parquet (the `metric` values of sensitivity.parquet).
+pub mod metric {
+    /// Roll amplitude φ_a.
+    pub const ROLL_AMPLITUDE: &str = "roll_amplitude_deg";
+    /// Peak |roll|.
+    pub const ROLL_PEAK: &str = "roll_peak_deg";
+    /// Left-front tyre force amplitude F_tz1a.
+    pub const FTZ1_AMPLITUDE: &str = "ftz1_amplitude_n";
+    /// Peak |F_tz1 − F_z0|.
+    pub const FTZ1_PEAK_DEVIATION: &str = "ftz1_peak_deviation_n";
+    /// Peak |a_y|.
+    pub const LATERAL_ACC_PEAK: &str = "lateral_acc_peak_m_s2";
+    /// Peak |r|.
+    pub const YAW_RATE_PEAK: &str = "yaw_rate_peak_deg_s";
+    /// Peak |LTR|.
+    pub const LTR_PEAK: &str = "ltr_peak";
+    /// Lowest chamber pressure.
+    pub const MIN_CHAMBER_PRESSURE: &str = "min_chamber_pressure_mpa";
+    /// σ_x.
+    pub const SIGMA_X: &str = "sigma_x_m_s2";
+    /// σ_y.
+    pub const SIGMA_Y: &str = "sigma_y_m_s2";
+    /// σ_z.
+    pub const SIGMA_Z: &str = "sigma_z_m_s2";
+    /// σ of the roll acceleration.
+    pub const SIGMA_ROLL: &str = "sigma_roll_rad_s2";
+    /// σ of the pitch acceleration.
+    pub const SIGMA_PITCH: &str = "sigma_pitch_rad_s2";
+    /// Total σ_aw.
+    pub const SIGMA_AW: &str = "sigma_aw_m_s2";
+}
+
+/// Signal column names of timeseries.parquet.
+pub mod signal {
+    /// Front road-wheel steer angle.
+    pub const STEER: &str = "steer_deg";
+    /// Roll angle.
+    pub const ROLL: &str = "roll_deg";
+    /// Left-front vertical tyre force.
+    pub const FTZ1: &str = "ftz1_n";
+}
+
+/// The Arrow type of a column.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    /// int64.
+    Int,
+    /// float64; non-finite values are never stored (null instead).
+    Float,
+    /// boolean.
+    Bool,
+    /// utf8.
+    Text,
+    /// dictionary<int32, utf8>: read as a category by pandas and polars.
+    Category,
+}
+
+impl Kind {
+    /// The Arrow data type.
+    pub fn data_type(self) -> DataType {
+        match self {
+            Kind::Int => DataType::Int64,
+            Kind::Float => DataType::Float64,
+            Kind::Bool => DataType::Boolean,
+            Kind::Text => DataType::Utf8,
+            Kind::Category => DataType::Dictionary(Box::new(DataType::Int32), Box::new(DataType::Utf8)),
+        }
+    }
+
+    /// The name used in the schema document.
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::Int => "int64",
+            Kind::Float => "float64",
+            Kind::Bool => "bool",
+            Kind::Text => "string",
+            Kind::Category => "category",
+        }
+    }
+}
+
+/// The unit of a column's values.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Unit {
+    /// Not a quantity (text, category, flag).
+    None,
+    /// One unit for the whole column (`1` for counts and ratios).
+    Of(&'static str),
+    /// The unit differs per row and is given by the named column of the same row.
+    InColumn(&'static str),
+}
+
+/// One column of a layout.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Column {
+    /// Name.
+    pub name: &'static str,
+    /// Type.
+    pub kind: Kind,
+    /// Whether it may be null.
+    pub nullable: bool,
+    /// Unit.
+    pub unit: Unit,
+    /// Meaning, including when it is null.
+    pub description: &'static str,
+}
+
+impl Column {
+    const fn new(name: &'static str, kind: Kind, nullable: bool, unit: Unit, description: &'static str) -> Self {
+        Self { name, kind, nullable, unit, description }
+    }
+
+    /// The Arrow field, with `unit` (or `unit_column`) and `description` in its metadata.
+    pub fn field(&self) -> Field {
+        let mut meta = std::collections::HashMap::from([("description".to_string(), self.description.to_string())]);
+        match self.unit {
+            Unit::None => {}
+            Unit::Of(u) => {
+                meta.insert("unit".to_string(), u.to_string());
+            }
+            Unit::InColumn(c) => {
+                meta.insert("unit_column".to_string(), c.to_string());
+            }
+        }
+        Field::new(self.name, self.kind.data_type(), self.nullable).with_metadata(meta)
+    }
+}
+
+/// A file layout: its name (the `dhis.layout` value), what one row is, and its columns.
+#[derive(Debug)]
+pub struct Layout {
+    /// `runs`, `sensitivity`, `timeseries`, `psd`.
+    pub name: &'static str,
+    /// The file name it is written under in a study folder.
+    pub file: &'static str,
+    /// What one row is and how rows are ordered.
+    pub rows: &'static str,
+    /// Columns in file order.
+    pub columns: Vec<Column>,
+}
+
+impl Layout {
+    /// The Arrow schema with `metadata` as its schema-level metadata.
+    pub fn arrow_schema(&self, metadata: &[(String, String)]) -> Arc<Schema> {
+        Arc::new(Schema::new_with_metadata(
+            self.columns.iter().map(Column::field).collect::<Vec<_>>(),
+            metadata.iter().cloned().collect::<std::collections::HashMap<String, String>>(),
+        ))
+    }
+
+    /// Position of a column.
+    pub fn index(&self, name: &str) -> Option<usize> {
+        self.columns.iter().position(|c| c.name == name)
+    }
+}
+
+/// A metric column: name, symbol, unit, meaning.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Metric {
+    /// Column name, its unit in the name.
+    pub name: &'static str,
+    /// Symbol; `_` starts a subscript.
+    pub symbol: &'static str,
+    /// Unit.
+    pub unit: &'static str,
+    /// Meaning.
+    pub description: &'static str,
+}
+
+/// A handling metric and how it is read off the metrics of a run.
+pub type HandlingMetric = (Metric, fn(&HandlingMetrics) -> Option<f64>);
+
+/// A ride metric and how it is read off a ride result.
+pub type RideMetric = (Metric, fn(&RideSigma) -> f64);
+
+const fn def(name: &'static str, symbol: &'static str, unit: &'static str, description: &'static str) -> Metric {
+    Metric { name, symbol, unit, description }
+}
+
+/// Handling metrics (docs/model.md §8), null on ride rows and failed runs.
+pub const HANDLING_METRICS: [HandlingMetric; 8] = [
+    (def(metric::ROLL_AMPLITUDE, "φ_a", "deg", "roll amplitude (max - min)/2"), |m| Some(m.roll_amplitude_deg)),
+    (def(metric::ROLL_PEAK, "φ_pk", "deg", "peak |roll|"), |m| Some(m.roll_peak_deg)),
+    (def(metric::FTZ1_AMPLITUDE, "F_tz1a", "N", "left-front tyre force amplitude (max - min)/2"), |m| {
+        Some(m.ftz1_amplitude_n)
+    }),
+    (def(metric::FTZ1_PEAK_DEVIATION, "F_tz1,pk", "N", "peak |F_tz1 - F_z0|"), |m| Some(m.ftz1_peak_deviation_n)),
+    (def(metric::LATERAL_ACC_PEAK, "a_y,pk", "m/s^2", "peak |a_y| at the sprung CG"), |m| {
+        Some(m.lateral_acc_peak_m_s2)
+    }),
+    (def(metric::YAW_RATE_PEAK, "r_pk", "deg/s", "peak |yaw rate|"), |m| Some(m.yaw_rate_peak_deg_s)),
+    (def(metric::LTR_PEAK, "LTR_pk", "1", "peak |load transfer ratio|"), |m| Some(m.ltr_peak)),
+    (def(metric::MIN_CHAMBER_PRESSURE, "p_min", "MPa", "lowest chamber pressure (null for S-I)"), |m| {
+        m.min_chamber_pressure_mpa
+    }),
+];
+
+/// Ride metrics (docs/model.md §9), null on handling rows and failed runs.
+pub const RIDE_METRICS: [RideMetric; 6] = [
+    (def(metric::SIGMA_X, "σ_x", "m/s^2", "Wd-weighted rms a_x"), |r| r.x_m_s2),
+    (def(metric::SIGMA_Y, "σ_y", "m/s^2", "Wd-weighted rms a_y"), |r| r.y_m_s2),
+    (def(metric::SIGMA_Z, "σ_z", "m/s^2", "Wk-weighted rms a_z"), |r| r.z_m_s2),
+    (def(metric::SIGMA_ROLL, "σ_φ", "rad/s^2", "We-weighted rms roll acceleration"), |r| r.roll_rad_s2),
+    (def(metric::SIGMA_PITCH, "σ_θ", "rad/s^2", "We-weighted rms pitch acceleration"), |r| r.pitch_rad_s2),
+    (def(metric::SIGMA_AW, "σ_aw", "m/s^2", "total sqrt(sum k^2 sigma^2) over x, y, z"), |r| r.total_m_s2),
+];
+
+/// Every metric column, handling then ride.
+pub fn metrics() -> impl Iterator<Item = Metric> {
+    HANDLING_METRICS.iter().map(|m| m.0).chain(RIDE_METRICS.iter().map(|m| m.0))
+}
+
+/// The metric of a column name.
+pub fn find_metric(name: &str) -> Option<Metric> {
+    metrics().find(|m| m.name == name)
+}
+
+/// The integrator columns of a handling row.
+pub fn integrator_values(i: &Integrator) -> (&'static str, Option<f64>, Option<f64>) {
+    match *i {
+        Integrator::Rk4 { step_s } => ("rk4", None, Some(step_s)),
+        Integrator::Dopri5 { rtol } => ("dopri5", Some(rtol), None),
+    }
+}
+
+fn parameter_column(p: Parameter) -> Column {
+    Column::new(
+        p.name(),
+        Kind::Float,
+        // Manoeuvre parameters define handling runs only, and a sine-steer parameter does not
+        // apply to a steer table.
+        p.is_manoeuvre(),
+        Unit::Of(p.unit()),
+        p.description(),
+    )
+}
+
+/// The parameter columns of runs.parquet: every registered parameter, in registry order.
+pub fn parameter_columns() -> impl Iterator<Item = Parameter> {
+    registry::parameters()
+}
+
+/// runs.parquet.
+pub fn runs() -> &'static Layout {
+    static L: OnceLock<Layout> = OnceLock::new();
+    L.get_or_init(|| {
+        use Kind::*;
+        let mut c = vec![
+            Column::new(col::STUDY, Category, false, Unit::None, "study name"),
+            Column::new(col::RUN, Int, false, Unit::Of("1"), "design-point index, 0-based"),
+            Column::new(col::SUSPENSION, Category, false, Unit::None, "S-I, S-II or S-III"),
+            Column::new(col::ANALYSIS, Category, false, Unit::None, "handling or ride"),
+            Column::new(col::MODE, Category, true, Unit::None, "ride excitation mode (null for handling)"),
+            Column::new(
+                col::AXIS,
+                Category,
+                true,
+                Unit::None,
+                "the parameter this one-at-a-time point sweeps (null for other designs)",
+            ),
+            Column::new(col::BASE, Int, true, Unit::Of("1"), "Sobol designs: base sample of the row (null otherwise)"),
+            Column::new(
+                col::ROLE,
+                Category,
+                true,
+                Unit::None,
+                "Sobol designs: A, B, AB_j or BA_j, j the 1-based factor (null otherwise)",
+            ),
+            Column::new(
+                col::TRAJECTORY,
+                Int,
+                true,
+                Unit::Of("1"),
+                "Morris designs: trajectory of the row (null otherwise)",
+            ),
+            Column::new(
+                col::STEP,
+                Int,
+                true,
+                Unit::Of("1"),
+                "Morris designs: step within the trajectory, 0 = its start (null otherwise)",
+            ),
+        ];
+        let (model, manoeuvre): (Vec<Parameter>, Vec<Parameter>) = parameter_columns().partition(|p| !p.is_manoeuvre());
+        c.extend(model.into_iter().map(parameter_column));
+        c.push(Column::new(
+            col::MANOEUVRE_KIND,
+            Category,
+            true,
+            Unit::None,
+            "steering input of a handling run: sine or table (null for ride)",
+        ));
+        c.extend(manoeuvre.into_iter().map(parameter_column));
+        c.extend([
+            Column::new(
+                col::INTEGRATOR_METHOD,
+                Category,
+                true,
+                Unit::None,
+                "integrator of a handling run: dopri5 or rk4 (null for ride)",
+            ),
+            Column::new(col::INTEGRATOR_RTOL, Float, true, Unit::Of("1"), "dopri5 relative tolerance (null otherwise)"),
+            Column::new(col::INTEGRATOR_STEP, Float, true, Unit::Of("s"), "rk4 fixed step (null otherwise)"),
+            Column::new(
+                col::ROAD_GD,
+                Float,
+                true,
+                Unit::Of("m^3"),
+                "ISO 8608 G_d(n0) at n0 = 0.1 cycle/m (null for handling)",
+            ),
+            Column::new(col::ROAD_WAVINESS, Float, true, Unit::Of("1"), "ISO 8608 waviness w (null for handling)"),
+            Column::new(
+                col::ROAD_BAND_LOW,
+                Float,
+                true,
+                Unit::Of("Hz"),
+                "lower edge of the ride band (null for handling)",
+            ),
+            Column::new(
+                col::ROAD_BAND_HIGH,
+                Float,
+                true,
+                Unit::Of("Hz"),
+                "upper edge of the ride band (null for handling)",
+            ),
+            Column::new(
+                col::ROAD_FREQUENCIES,
+                Int,
+                true,
+                Unit::Of("1"),
+                "log-spaced frequencies of the ride grid (null for handling)",
+            ),
+            Column::new(col::ROAD_KX, Float, true, Unit::Of("1"), "ISO 2631-1 axis factor k_x (null for handling)"),
+            Column::new(col::ROAD_KY, Float, true, Unit::Of("1"), "ISO 2631-1 axis factor k_y (null for handling)"),
+            Column::new(col::ROAD_KZ, Float, true, Unit::Of("1"), "ISO 2631-1 axis factor k_z (null for handling)"),
+        ]);
+        for (m, _) in &HANDLING_METRICS {
+            c.push(Column::new(m.name, Float, true, Unit::Of(m.unit), handling_description(m.name)));
+        }
+        c.push(Column::new(
+            col::WHEEL_LIFT,
+            Bool,
+            true,
+            Unit::None,
+            "a wheel left the ground (null for ride and failed runs)",
+        ));
+        for (m, _) in &RIDE_METRICS {
+            c.push(Column::new(m.name, Float, true, Unit::Of(m.unit), ride_description(m.name)));
+        }
+        c.extend([
+            Column::new(
+                col::RHS_EVALS,
+                Int,
+                true,
+                Unit::Of("1"),
+                "right-hand-side evaluations of the handling run (null for ride)",
+            ),
+            Column::new(col::STATUS, Category, false, Unit::None, "ok, warning or failed"),
+            Column::new(col::MESSAGE, Text, true, Unit::None, "why the run warned or failed (null when ok)"),
+        ]);
+        Layout {
+            name: "runs",
+            file: "runs.parquet",
+            rows: "One row per design point × suspension × analysis × ride mode, ordered by `run`, then \
+                   suspension (S-I, S-II, S-III), then analysis (handling before ride), then mode (in the \
+                   study's order).",
+            columns: c,
+        }
+    })
+}
+
+fn handling_description(name: &str) -> &'static str {
+    match name {
+        metric::ROLL_AMPLITUDE => "roll amplitude (max - min)/2 (null for ride and failed runs)",
+        metric::ROLL_PEAK => "peak |roll| (null for ride and failed runs)",
+        metric::FTZ1_AMPLITUDE => "left-front tyre force amplitude (max - min)/2 (null for ride and failed runs)",
+        metric::FTZ1_PEAK_DEVIATION => "peak |F_tz1 - F_z0| (null for ride and failed runs)",
+        metric::LATERAL_ACC_PEAK => "peak |a_y| at the sprung CG (null for ride and failed runs)",
+        metric::YAW_RATE_PEAK => "peak |yaw rate| (null for ride and failed runs)",
+        metric::LTR_PEAK => "peak |load transfer ratio| (null for ride and failed runs)",
+        _ => "lowest chamber pressure (null for S-I, ride and failed runs)",
+    }
+}
+
+fn ride_description(name: &str) -> &'static str {
+    match name {
+        metric::SIGMA_X => "Wd-weighted rms a_x (null for handling and failed runs)",
+        metric::SIGMA_Y => "Wd-weighted rms a_y (null for handling and failed runs)",
+        metric::SIGMA_Z => "Wk-weighted rms a_z (null for handling and failed runs)",
+        metric::SIGMA_ROLL => "We-weighted rms roll acceleration (null for handling and failed runs)",
+        metric::SIGMA_PITCH => "We-weighted rms pitch acceleration (null for handling and failed runs)",
+        _ => "total sqrt(sum k^2 sigma^2) over x, y, z (null for handling and failed runs)",
+    }
+}
+
+/// sensitivity.parquet: g(x) of one-at-a-time designs and Sobol / Morris indices, one layout.
+pub fn sensitivity() -> &'static Layout {
+    static L: OnceLock<Layout> = OnceLock::new();
+    L.get_or_init(|| {
+        use Kind::*;
+        Layout {
+            name: "sensitivity",
+            file: "sensitivity.parquet",
+            rows: "One row per suspension × analysis × mode × metric × statistic × parameter (× second \
+                   parameter for S2), in the study's order of suspensions, analyses, modes, metrics and \
+                   parameters. `oat` designs give the statistic `g` = |x_max − x_min| over each swept \
+                   axis; `sobol` designs S1, ST (and S2); `morris` designs mu, mu_star and sigma. \
+                   Metrics that do not vary over the design have no rows (sensitivity.md says which).",
+            columns: vec![
+                Column::new(col::STUDY, Category, false, Unit::None, "study name"),
+                Column::new(col::SUSPENSION, Category, false, Unit::None, "S-I, S-II or S-III"),
+                Column::new(col::ANALYSIS, Category, false, Unit::None, "handling or ride"),
+                Column::new(col::MODE, Category, true, Unit::None, "ride mode (null for handling)"),
+                Column::new(col::METRIC, Category, false, Unit::None, "metric column of runs.parquet"),
+                Column::new(col::METRIC_UNIT, Category, false, Unit::None, "unit of the metric"),
+                Column::new(col::METHOD, Category, false, Unit::None, "oat, sobol or morris"),
+                Column::new(
+                    col::STATISTIC,
+                    Category,
+                    false,
+                    Unit::None,
+                    "g (oat); S1, ST, S2 (sobol); mu, mu_star, sigma (morris)",
+                ),
+                Column::new(
+                    col::PARAMETER,
+                    Category,
+                    false,
+                    Unit::None,
+                    "swept parameter or factor (the first of the pair for S2)",
+                ),
+                Column::new(
+                    col::PARAMETER2,
+                    Category,
+                    true,
+                    Unit::None,
+                    "second factor of an S2 pair (null otherwise)",
+                ),
+                Column::new(
+                    col::VALUE,
+                    Float,
+                    true,
+                    Unit::InColumn(col::VALUE_UNIT),
+                    "the statistic: g, a Sobol index, or a Morris measure (null where the estimator is undefined)",
+                ),
+                Column::new(
+                    col::VALUE_UNIT,
+                    Category,
+                    false,
+                    Unit::None,
+                    "unit of value, conf, low and high: the metric's for g and Morris, 1 for Sobol",
+                ),
+                Column::new(
+                    col::CONF,
+                    Float,
+                    true,
+                    Unit::InColumn(col::VALUE_UNIT),
+                    "bootstrap half-width z*std (SALib's _conf); null for g, mu and sigma",
+                ),
+                Column::new(
+                    col::LOW,
+                    Float,
+                    true,
+                    Unit::InColumn(col::VALUE_UNIT),
+                    "lower percentile bootstrap bound (Sobol only)",
+                ),
+                Column::new(
+                    col::HIGH,
+                    Float,
+                    true,
+                    Unit::InColumn(col::VALUE_UNIT),
+                    "upper percentile bootstrap bound (Sobol only)",
+                ),
+                Column::new(
+                    col::MIN,
+                    Float,
+                    true,
+                    Unit::InColumn(col::METRIC_UNIT),
+                    "g: smallest metric value over the sweep (null otherwise)",
+                ),
+                Column::new(
+                    col::MAX,
+                    Float,
+                    true,
+                    Unit::InColumn(col::METRIC_UNIT),
+                    "g: largest metric value over the sweep (null otherwise)",
+                ),
+                Column::new(
+                    col::SAMPLES,
+                    Int,
+                    false,
+                    Unit::Of("1"),
+                    "runs (g), base samples (Sobol) or trajectories (Morris) the estimate uses",
+                ),
+                Column::new(
+                    col::DROPPED,
+                    Int,
+                    false,
+                    Unit::Of("1"),
+                    "runs (g), base samples or trajectories left out for failed runs",
+                ),
+                Column::new(
+                    col::WARNED,
+                    Int,
+                    false,
+                    Unit::Of("1"),
+                    "runs with status warning among those the estimate uses",
+                ),
+                Column::new(
+                    col::RANK,
+                    Int,
+                    false,
+                    Unit::Of("1"),
+                    "1 = largest value (|value| for mu) within suspension, analysis, mode, metric and \
+                     statistic; equal values share a rank",
+                ),
+            ],
+        }
+    })
+}
+
+/// The signals of a handling time series: (column, unit, meaning).
+pub const TIMESERIES_SIGNALS: [(&str, &str, &str); 18] = [
+    (signal::STEER, "deg", "front road-wheel steer angle"),
+    (signal::ROLL, "deg", "roll angle phi, positive lifts the left side"),
+    ("pitch_deg", "deg", "pitch angle theta, positive lowers the nose"),
+    ("heave_m", "m", "sprung-mass heave z_s from equilibrium, up positive"),
+    (signal::FTZ1, "N", "vertical tyre force, left-front"),
+    ("ftz2_n", "N", "vertical tyre force, right-front"),
+    ("ftz3_n", "N", "vertical tyre force, left-rear"),
+    ("ftz4_n", "N", "vertical tyre force, right-rear"),
+    ("lateral_acc_m_s2", "m/s^2", "lateral acceleration a_y at the sprung CG"),
+    ("yaw_rate_deg_s", "deg/s", "yaw rate r, positive to the left"),
+    ("lateral_velocity_m_s", "m/s", "body-frame lateral velocity v"),
+    ("drive_force_n", "N", "ideal drive force holding the forward speed"),
+    ("x_m", "m", "ground-frame longitudinal position"),
+    ("y_m", "m", "ground-frame lateral position, left positive"),
+    ("pressure_a_mpa", "MPa", "circuit A node pressure (null for S-I)"),
+    ("pressure_b_mpa", "MPa", "circuit B node pressure (null for S-I)"),
+    ("min_chamber_pressure_mpa", "MPa", "lowest of the eight chamber pressures (null for S-I)"),
+    ("ltr", "1", "load transfer ratio (left - right) / (left + right)"),
+];
+
+/// timeseries.parquet.
+pub fn timeseries() -> &'static Layout {
+    static L: OnceLock<Layout> = OnceLock::new();
+    L.get_or_init(|| {
+        use Kind::*;
+        let mut c = vec![
+            Column::new(col::STUDY, Category, false, Unit::None, "study name (`simulate` for dhis simulate)"),
+            Column::new(col::RUN, Int, false, Unit::Of("1"), "design-point index (0 for dhis simulate)"),
+            Column::new(col::SUSPENSION, Category, false, Unit::None, "S-I, S-II or S-III"),
+            Column::new(col::T, Float, false, Unit::Of("s"), "time"),
+        ];
+        for (name, unit, desc) in &TIMESERIES_SIGNALS {
+            let nullable = unit == &"MPa";
+            c.push(Column::new(name, Float, nullable, Unit::Of(unit), desc));
+        }
+        c.push(Column::new(col::WHEEL_LIFT, Bool, false, Unit::None, "any wheel off the ground"));
+        Layout {
+            name: "timeseries",
+            file: "timeseries.parquet",
+            rows: "One row per run × suspension × sample, ordered by run, suspension, then time.",
+            columns: c,
+        }
+    })
+}
+
+/// The ride PSD curves of `dhis ride --psd`.
+pub fn psd() -> &'static Layout {
+    static L: OnceLock<Layout> = OnceLock::new();
+    L.get_or_init(|| {
+        use Kind::*;
+        Layout {
+            name: "psd",
+            file: "psd.parquet",
+            rows: "One row per suspension × mode × weighted output × frequency.",
+            columns: vec![
+                Column::new(col::SUSPENSION, Category, false, Unit::None, "S-I, S-II or S-III"),
+                Column::new(col::MODE, Category, false, Unit::None, "bounce, roll, pitch or road"),
+                Column::new(col::FREQUENCY, Float, false, Unit::Of("Hz"), "frequency"),
+                Column::new(col::OUTPUT, Category, false, Unit::None, "weighted quantity, its unit in its name"),
+                Column::new(col::PSD, Float, false, Unit::Of("(output unit)^2/Hz"), "one-sided frequency-weighted PSD"),
+            ],
+        }
+    })
+}
+
+/// Every layout, in the order the schema document lists them.
+pub fn layouts() -> [&'static Layout; 4] {
+    [runs(), sensitivity(), timeseries(), psd()]
+}
+
+/// The layout named by a file's `dhis.layout`.
+pub fn layout(name: &str) -> Option<&'static Layout> {
+    layouts().into_iter().find(|l| l.name == name)
+}
+
+fn unit_cell(u: Unit) -> String {
+    match u {
+        Unit::None => String::new(),
+        Unit::Of(u) => format!("`{u}`"),
+        Unit::InColumn(c) => format!("per row: `{c}`"),
+    }
+}
+
+/// `docs/results-schema.md`, generated from the layouts above.
+pub fn markdown() -> String {
+    let mut md = String::from(
+        "# Result files\n\n\
+         <!-- Generated from crates/dhis-study/src/schema.rs by `dhis schema > docs/results-schema.md`; \
+         a test fails when this file is stale. -->\n\n\
+         Every Parquet file dhis writes has one of the layouts below. Column names, types, units and \
+         meanings are defined in one place, `crates/dhis-study/src/schema.rs`; `dhis schema --format \
+         json` prints the same for scripts.\n\n\
+         - **Types.** `int64`, `float64`, `bool`, `string`, and `category` (Arrow dictionary of \
+         strings, which pandas and polars load as categoricals and DuckDB as VARCHAR). Floats are \
+         never NaN or infinite: a value that does not exist is null.\n\
+         - **Units.** Every quantity carries its unit in the Arrow field metadata key `unit` (the \
+         same unit ends the column name: `roll_amplitude_deg`); where the unit differs per row, the \
+         field metadata key `unit_column` names the column that holds it. Every field also has a \
+         `description`.\n\
+         - **Nulls.** A column that does not apply to a row is null: ride settings on handling rows, \
+         manoeuvre settings on ride rows, every metric of a failed run, `message` of an ok run.\n\
+         - **Parameter columns** keep the dotted names of study files and `--set` \
+         (`hydraulics.p0_mpa`); SQL needs them quoted (`\"hydraulics.p0_mpa\"`), Spark in \
+         backticks.\n\
+         - **Storage.** zstd; assembled files hold row groups of up to 1,048,576 rows. Bytes do not \
+         depend on the thread count or the number of shards.\n\n\
+         ## Metadata\n\n\
+         Every final file carries these keys both in its Arrow schema metadata (what \
+         `pyarrow.parquet.read_schema(f).metadata` and `pl.read_parquet_schema` report) and in the \
+         Parquet key-value metadata:\n\n\
+         | key | meaning |\n|---|---|\n",
+    );
+    let keys = [
+        (key::LAYOUT, "the file's layout: `runs`, `sensitivity`, `timeseries` or `psd`"),
+        (key::SCHEMA_VERSION, "version of these layouts"),
+        (key::VERSION, "the dhis version that wrote the file"),
+        (key::COMMIT, "the git commit dhis was built from (absent when built outside a git checkout)"),
+        (key::MODEL, "the physics contract the numbers follow: `docs/model.md` and its sections"),
+        (
+            key::STUDY,
+            "the validated study as canonical JSON (every default filled in); `dhis simulate` and `dhis ride` \
+             record their inputs the same way",
+        ),
+        (
+            key::STUDY_HASH,
+            "`sha256:` and the hex digest of `dhis.study`: the study's identity, whatever path or machine ran it",
+        ),
+        (key::ROWS, "rows of the complete file; readers refuse a file that holds fewer"),
+        (
+            key::GSA,
+            "`sobol` and `morris` designs: factors, ranges and estimation settings as JSON (read by `dhis analyze`)",
+        ),
+    ];
+    for (k, v) in keys {
+        let _ = writeln!(md, "| `{k}` | {v} |");
+    }
+    md.push_str(
+        "\nPart files under `parts/` (while a study runs) carry the same keys plus `dhis.chunk`; \
+         they are removed once the final files are assembled.\n\n\
+         ## A study folder\n\n\
+         `runs.parquet` always; `sensitivity.parquet` and `sensitivity.md` for `oat`, `sobol` and \
+         `morris` designs (`dhis analyze DIR` rewrites them from runs.parquet alone); \
+         `timeseries.parquet` when the study says `timeseries = true`. Because every runs.parquet \
+         has the same columns, the folders of many studies read as one table:\n\n\
+         ```python\n\
+         pl.scan_parquet(\"results/*/runs.parquet\").collect()      # polars\n\
+         duckdb.sql(\"SELECT * FROM read_parquet('results/*/runs.parquet')\")\n\
+         pyarrow.dataset.dataset(\"results\", format=\"parquet\")  # after excluding non-runs files\n\
+         ```\n\n\
+         For a Sobol design the rows of one (suspension, analysis, mode) in run order are SALib's \
+         layout: per base sample A, AB_1 … AB_d, (BA_1 … BA_d with second order), B, so \
+         `SALib.analyze.sobol.analyze(problem, Y)` takes the metric column as it is; for a Morris \
+         design they are r trajectories of d + 1 rows, the input of \
+         `SALib.analyze.morris.analyze(problem, X, Y)` with X the factor columns.\n",
+    );
+    for l in layouts() {
+        let _ = write!(md, "\n## {}\n\n`dhis.layout = \"{}\"`. {}\n\n", l.file, l.name, l.rows);
+        md.push_str("| column | type | null | unit | meaning |\n|---|---|---|---|---|\n");
+        for c in &l.columns {
+            let _ = writeln!(
+                md,
+                "| `{}` | {} | {} | {} | {} |",
+                c.name,
+                c.kind.name(),
+                if c.nullable { "yes" } else { "" },
+                unit_cell(c.unit),
+                c.description.replace('|', "\\|")
+            );
+        }
+    }
+    md
+}
+
+/// The layouts as JSON, for scripts (`dhis schema --format json`).
+pub fn json() -> serde_json::Value {
+    let layout = |l: &Layout| {
+        serde_json::json!({
+            "layout": l.name,
+            "file": l.file,
+            "rows": l.rows,
+            "columns": l.columns.iter().map(|c| serde_json::json!({
+                "name": c.name,
+                "type": c.kind.name(),
+                "nullable": c.nullable,
+                "unit": match c.unit { Unit::Of(u) => Some(u), _ => None },
+                "unit_column": match c.unit { Unit::InColumn(u) => Some(u), _ => None },
+                "description": c.description,
+            })).collect::<Vec<_>>(),
+        })
+    };
+    serde_json::json!({
+        "schema_version": SCHEMA_VERSION,
+        "layouts": layouts().iter().map(|l| layout(l)).collect::<Vec<_>>(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn column_names_are_unique_in_every_layout() {
+        for l in layouts() {
+            let mut names: Vec<&str> = l.columns.iter().map(|c| c.name).collect();
+            names.sort_unstable();
+            let n = names.len();
+            names.dedup();
+            assert_eq!(names.len(), n, "{}", l.name);
+        }
+    }
+
+    #[test]
+    fn every_quantity_has_a_unit() {
+        for l in layouts() {
+            for c in &l.columns {
+                let quantity = matches!(c.kind, Kind::Int | Kind::Float);
+                assert_eq!(quantity, c.unit != Unit::None, "{}.{}", l.name, c.name);
+                if let Unit::InColumn(u) = c.unit {
+                    assert!(l.index(u).is_some(), "{}.{} names a unit column {u} that is missing", l.name, c.name);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn runs_hold_every_registered_parameter_and_metric() {
+        let l = runs();
+        for p in registry::parameters() {
+            assert!(l.index(p.name()).is_some(), "{}", p.name());
+        }
+        for m in metrics() {
+            assert!(l.index(m.name).is_some(), "{}", m.name);
+        }
+    }
+}
