@@ -21,7 +21,7 @@ def check_metadata(path, failures):
             if b"unit" not in meta:
                 failures.append(f"{path}: column {field.name} has no unit metadata")
     kv = pq.read_metadata(path).metadata or {}
-    for key in (b"dhis.version", b"dhis.model_spec_sections", b"dhis.study"):
+    for key in (b"dhis.version", b"dhis.model", b"dhis.study", b"dhis.study_hash"):
         if key not in kv:
             failures.append(f"{path}: file metadata lacks {key.decode()}")
     if b"dhis.study" in kv:
@@ -31,9 +31,12 @@ def check_metadata(path, failures):
 
 def check_figure(root, fig, failures):
     runs = pl.from_arrow(check_metadata(f"{root}/{fig}/runs.parquet", failures))
-    sens = pl.read_parquet(f"{root}/{fig}/sensitivity.parquet")
-    ok = runs.filter(pl.col("status") != "failed").with_columns(pl.col("mode").fill_null(""))
+    sens = pl.read_parquet(f"{root}/{fig}/sensitivity.parquet").filter(pl.col("statistic") == "g")
+    ok = runs.filter(pl.col("status") != "failed").with_columns(pl.col("mode").cast(pl.String).fill_null(""))
     keys = ["suspension", "analysis", "mode", "axis"]
+    # Categorical columns of two files carry their own categories: compare them as strings.
+    ok = ok.with_columns([pl.col(k).cast(pl.String) for k in keys])
+    sens = sens.with_columns([pl.col(k).cast(pl.String) for k in ("suspension", "analysis", "parameter", "metric")])
     compared = 0
     for metric in sens["metric"].unique().to_list():
         mine = (
@@ -43,8 +46,8 @@ def check_figure(root, fig, failures):
         )
         theirs = (
             sens.filter(pl.col("metric") == metric)
-            .with_columns(pl.col("mode").fill_null(""))
-            .rename({"parameter": "axis"})
+            .with_columns(pl.col("mode").cast(pl.String).fill_null(""))
+            .rename({"parameter": "axis", "value": "g"})
             .select(keys + ["g"])
         )
         joined = theirs.join(mine, on=keys, how="full", coalesce=True)
