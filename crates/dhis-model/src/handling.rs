@@ -96,6 +96,24 @@ pub struct HandlingMetrics {
     pub wheel_lift: bool,
 }
 
+impl HandlingMetrics {
+    /// Whether every metric is a finite number.
+    pub fn is_finite(&self) -> bool {
+        [
+            self.roll_amplitude_deg,
+            self.roll_peak_deg,
+            self.ftz1_amplitude_n,
+            self.ftz1_peak_deviation_n,
+            self.lateral_acc_peak_m_s2,
+            self.yaw_rate_peak_deg_s,
+            self.ltr_peak,
+            self.min_chamber_pressure_mpa.unwrap_or(0.0),
+        ]
+        .iter()
+        .all(|v| v.is_finite())
+    }
+}
+
 /// How a run ended.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "status", content = "message", rename_all = "lowercase")]
@@ -303,7 +321,8 @@ pub fn run_handling(
             IntegrateError::System(f) => f.to_string(),
             IntegrateError::NonFinite { t } => ModelFailure::NonFinite { t_s: t }.to_string(),
             IntegrateError::StepUnderflow { t, h } => ModelFailure::StepUnderflow { t_s: t, h_s: h }.to_string(),
-            IntegrateError::Setup(msg) => msg,
+            e @ IntegrateError::TooManySteps { .. } => e.to_string(),
+            IntegrateError::Setup(e) => e.to_string(),
         }),
         (Ok(_), Some(f)) => Err(f.to_string()),
         (Ok(stats), None) => Ok(stats),
@@ -317,6 +336,16 @@ pub fn run_handling(
         },
         Ok(stats) => {
             let metrics = ext.metrics(model.hydraulic().is_some(), model.fz0[0]);
+            if !metrics.is_finite() {
+                return HandlingRun {
+                    metrics: None,
+                    status: RunStatus::Failed(
+                        "a metric is not finite (the run left the model's numerical range)".to_string(),
+                    ),
+                    integrator,
+                    stats,
+                };
+            }
             let mut warnings = Vec::new();
             if let Some(p) = metrics.min_chamber_pressure_mpa.filter(|&p| p < 0.0) {
                 warnings.push(format!(

@@ -57,17 +57,42 @@ impl Integrator {
         }
     }
 
+    /// Valid RK4 steps, s.
+    pub const STEP_RANGE: crate::params::Range = crate::params::Range::new(1e-6, true, 0.1, true);
+    /// Valid DOPRI5 relative tolerances.
+    pub const RTOL_RANGE: crate::params::Range = crate::params::Range::new(1e-12, true, 0.1, true);
+
     /// Checks the setting is usable.
-    pub fn validate(&self) -> Result<(), String> {
-        match *self {
-            Integrator::Rk4 { step_s } if !(step_s > 0.0 && step_s <= 0.1) => {
-                Err(format!("integrator step_s = {step_s} is outside its valid range (0, 0.1] (s)"))
+    pub fn validate(&self) -> Result<(), SetupError> {
+        let (name, value, range) = match *self {
+            Integrator::Rk4 { step_s } => ("step_s", step_s, Self::STEP_RANGE),
+            Integrator::Dopri5 { rtol } => ("rtol", rtol, Self::RTOL_RANGE),
+        };
+        if range.contains(value) { Ok(()) } else { Err(SetupError::Setting { name, value, range }) }
+    }
+
+    /// Checks the integrator fits a sample grid and duration: an RK4 step must divide the sample
+    /// interval, and no fixed-step run may take more than [`max_steps`] steps. The adaptive
+    /// integrator fits any grid.
+    pub fn check_grid(&self, sample_interval_s: f64, duration_s: f64) -> Result<(), SetupError> {
+        self.validate()?;
+        if let Integrator::Rk4 { step_s } = *self {
+            let per_sample = sample_interval_s / step_s;
+            let m = per_sample.round();
+            if m < 1.0 || (per_sample - m).abs() > 1e-6 * m {
+                return Err(SetupError::OffGrid { interval: sample_interval_s, step: step_s });
             }
-            Integrator::Dopri5 { rtol } if !(1e-12..=1e-1).contains(&rtol) => {
-                Err(format!("integrator rtol = {rtol} is outside its valid range [1e-12, 0.1]"))
+            let steps = duration_s / step_s;
+            if steps > max_steps(duration_s) as f64 {
+                return Err(SetupError::TooManySteps {
+                    step: step_s,
+                    duration: duration_s,
+                    steps,
+                    limit: max_steps(duration_s),
+                });
             }
-            _ => Ok(()),
         }
+        Ok(())
     }
 }
 
@@ -117,9 +142,66 @@ pub enum IntegrateError<E> {
         /// Step, s.
         h: f64,
     },
-    /// The sample grid does not fit the integrator.
-    #[error("{0}")]
-    Setup(String),
+    /// The adaptive integrator needed more steps than a run may take.
+    #[error("more than {limit} steps by t = {t} (h = {h}); the parameters make the system too stiff")]
+    TooManySteps {
+        /// Time reached, s.
+        t: f64,
+        /// Last step, s.
+        h: f64,
+        /// [`max_steps`] of the span.
+        limit: u64,
+    },
+    /// The sample grid does not fit the integrator, or the integrator setting is unusable.
+    #[error(transparent)]
+    Setup(#[from] SetupError),
+}
+
+/// Why an integration could not start.
+#[derive(Clone, Debug, Error, PartialEq)]
+pub enum SetupError {
+    /// An integrator setting outside its range.
+    #[error("integrator {name} = {value} is outside its valid range {range}")]
+    Setting {
+        /// `step_s` or `rtol`.
+        name: &'static str,
+        /// The value.
+        value: f64,
+        /// Its range.
+        range: crate::params::Range,
+    },
+    /// An empty window or sample interval.
+    #[error("empty integration window [{t0}, {t_end}] or sample interval {interval}")]
+    EmptySpan {
+        /// Start, s.
+        t0: f64,
+        /// End, s.
+        t_end: f64,
+        /// Sample interval, s.
+        interval: f64,
+    },
+    /// A sample interval the RK4 step does not divide.
+    #[error(
+        "the sample interval {interval} s is not a whole multiple of the RK4 step {step} s; choose a step that divides it"
+    )]
+    OffGrid {
+        /// Sample interval, s.
+        interval: f64,
+        /// RK4 step, s.
+        step: f64,
+    },
+    /// A fixed step that would take more steps than a run may.
+    #[error("RK4 at {step} s over {duration} s takes {steps:.0} steps, more than the limit of {limit}")]
+    TooManySteps {
+        /// RK4 step, s.
+        step: f64,
+        /// Duration, s.
+        duration: f64,
+        /// Steps it would take.
+        steps: f64,
+        /// [`max_steps`] of the duration.
+        limit: u64,
+    },
 }
 
 /// Integration window and sample grid.
@@ -159,13 +241,10 @@ pub fn integrate<const N: usize, S: OdeSystem<N>>(
     scales: &[f64; N],
     observe: impl FnMut(f64, &[f64; N], &[f64; N]),
 ) -> Result<IntegrationStats, IntegrateError<S::Failure>> {
-    method.validate().map_err(IntegrateError::Setup)?;
     if !(span.sample_interval > 0.0 && span.t_end > span.t0) {
-        return Err(IntegrateError::Setup(format!(
-            "empty integration window [{}, {}] or sample interval {}",
-            span.t0, span.t_end, span.sample_interval
-        )));
+        return Err(SetupError::EmptySpan { t0: span.t0, t_end: span.t_end, interval: span.sample_interval }.into());
     }
+    method.check_grid(span.sample_interval, span.t_end - span.t0)?;
     match method {
         Integrator::Rk4 { step_s } => rk4(sys, y0, span, step_s, observe),
         Integrator::Dopri5 { rtol } => dopri5(sys, y0, span, rtol, scales, observe),
@@ -182,10 +261,7 @@ fn rk4<const N: usize, S: OdeSystem<N>>(
     let per_sample = span.sample_interval / h;
     let m = per_sample.round();
     if m < 1.0 || (per_sample - m).abs() > 1e-6 * m {
-        return Err(IntegrateError::Setup(format!(
-            "the sample interval {} s is not a whole multiple of the RK4 step {h} s",
-            span.sample_interval
-        )));
+        return Err(SetupError::OffGrid { interval: span.sample_interval, step: h }.into());
     }
     let m = m as u64;
     let n_steps = span.samples() * m;
@@ -271,7 +347,16 @@ const D5: f64 = 701980252875.0 / 199316789632.0;
 const D6: f64 = -1453857185.0 / 822651844.0;
 const D7: f64 = 69997945.0 / 29380423.0;
 
-const MAX_STEPS: u64 = 20_000_000;
+/// Most steps (accepted and rejected) an integration may take per simulated second: an average
+/// step of 40 µs, where the default handling run averages 35 ms. Only a system with a mode far
+/// beyond anything a vehicle has (above about 10 kHz) needs more; such a run fails with the
+/// reason after a fraction of a second instead of grinding on.
+pub const MAX_STEPS_PER_SECOND: f64 = 25_000.0;
+
+/// The step limit of an integration over `span_s` seconds (at least 200,000 steps).
+pub fn max_steps(span_s: f64) -> u64 {
+    (MAX_STEPS_PER_SECOND * span_s).max(200_000.0) as u64
+}
 const SAFETY: f64 = 0.9;
 const FAC_MIN: f64 = 0.2;
 const FAC_MAX: f64 = 5.0;
@@ -285,6 +370,7 @@ fn dopri5<const N: usize, S: OdeSystem<N>>(
     mut observe: impl FnMut(f64, &[f64; N], &[f64; N]),
 ) -> Result<IntegrationStats, IntegrateError<S::Failure>> {
     let mut stats = IntegrationStats::default();
+    let limit = max_steps(span.t_end - span.t0);
     let n_samples = span.samples();
     let mut next_sample = 0u64;
     let mut ends: Vec<f64> = span.breakpoints.iter().copied().filter(|&b| b > span.t0 && b < span.t_end).collect();
@@ -308,8 +394,8 @@ fn dopri5<const N: usize, S: OdeSystem<N>>(
             next_sample = 1;
         }
         while t < seg_end {
-            if stats.steps + stats.rejected > MAX_STEPS {
-                return Err(IntegrateError::StepUnderflow { t, h });
+            if stats.steps + stats.rejected > limit {
+                return Err(IntegrateError::TooManySteps { t, h, limit });
             }
             let last = t + h >= seg_end - 1e-12 * seg_end.abs().max(1.0);
             let h_step = if last { seg_end - t } else { h };

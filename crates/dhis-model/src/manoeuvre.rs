@@ -72,7 +72,7 @@ impl Default for Manoeuvre {
 #[derive(Clone, Debug, Error, PartialEq)]
 pub enum ManoeuvreError {
     /// A value outside its range.
-    #[error("{name} = {value} is outside its valid range {range}")]
+    #[error("{name} = {} is outside its valid range {range}", crate::params::show(*.value))]
     OutOfRange {
         /// Dotted name.
         name: &'static str,

@@ -228,12 +228,24 @@ impl Range {
     }
 }
 
+/// A number as a person reads it in a range: plain for ordinary magnitudes, `1e7` or `1e-5`
+/// beyond them, `inf` for infinity.
+pub fn show(v: f64) -> String {
+    let a = v.abs();
+    if v.is_infinite() {
+        if v > 0.0 { "inf".into() } else { "-inf".into() }
+    } else if a != 0.0 && !(1e-3..1e5).contains(&a) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
 impl fmt::Display for Range {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let open = if self.min_inclusive { '[' } else { '(' };
         let close = if self.max_inclusive { ']' } else { ')' };
-        let max = if self.max.is_infinite() { "inf".to_string() } else { format!("{}", self.max) };
-        write!(f, "{open}{}, {max}{close}", self.min)
+        write!(f, "{open}{}, {}{close}", show(self.min), show(self.max))
     }
 }
 
@@ -241,7 +253,7 @@ impl fmt::Display for Range {
 #[derive(Clone, Debug, Error, PartialEq)]
 pub enum ParamError {
     /// A value outside its field's valid range.
-    #[error("{name} = {value} is outside its valid range {range} ({unit})")]
+    #[error("{name} = {} is outside its valid range {range} ({unit})", show(*.value))]
     OutOfRange {
         /// Dotted parameter name.
         name: &'static str,
@@ -323,51 +335,190 @@ macro_rules! field {
         }
     };
 }
+const fn within(min: f64, min_inclusive: bool, max: f64, max_inclusive: bool) -> Range {
+    Range::new(min, min_inclusive, max, max_inclusive)
+}
 
-const POS: Range = Range::POSITIVE;
-const NONNEG: Range = Range::NON_NEGATIVE;
+/// Accumulator valve coefficients, Pa·s/m³: from none to four times Table 3's 4.6e8.
+const VALVE: Range = within(0.0, true, 2e9, true);
+
+/// Chamber valve coefficients, Pa·s/m³: from none to sixty times Table 2's 0.16e8.
+const CHAMBER_VALVE: Range = within(0.0, true, 1e9, true);
 
 /// Every addressable parameter, stored fields first, derived ones last.
 pub static PARAMETERS: &[ParamSpec] = &[
-    field!("vehicle.m_s_kg", "m_s", "kg", "sprung mass", POS, vehicle.m_s_kg),
-    field!("vehicle.i_xx_kg_m2", "I_xx", "kg m^2", "sprung-mass roll inertia", POS, vehicle.i_xx_kg_m2),
-    field!("vehicle.i_yy_kg_m2", "I_yy", "kg m^2", "sprung-mass pitch inertia", POS, vehicle.i_yy_kg_m2),
-    field!("vehicle.i_zz_kg_m2", "I_zz", "kg m^2", "vehicle yaw inertia", POS, vehicle.i_zz_kg_m2),
-    field!("vehicle.m_uf_kg", "m_uf", "kg", "unsprung mass per front wheel", POS, vehicle.m_uf_kg),
-    field!("vehicle.m_ur_kg", "m_ur", "kg", "unsprung mass per rear wheel", POS, vehicle.m_ur_kg),
-    field!("vehicle.c_sf_n_s_per_m", "c_sf", "N s/m", "front damper", NONNEG, vehicle.c_sf_n_s_per_m),
-    field!("vehicle.c_sr_n_s_per_m", "c_sr", "N s/m", "rear damper", NONNEG, vehicle.c_sr_n_s_per_m),
-    field!("vehicle.k_sf_n_per_m", "k_sf", "N/m", "front spring", POS, vehicle.k_sf_n_per_m),
-    field!("vehicle.k_sr_n_per_m", "k_sr", "N/m", "rear spring", POS, vehicle.k_sr_n_per_m),
-    field!("vehicle.c_tf_n_s_per_m", "c_tf", "N s/m", "front tyre damping", NONNEG, vehicle.c_tf_n_s_per_m),
-    field!("vehicle.c_tr_n_s_per_m", "c_tr", "N s/m", "rear tyre damping", NONNEG, vehicle.c_tr_n_s_per_m),
-    field!("vehicle.k_tf_n_per_m", "k_tf", "N/m", "front tyre stiffness", POS, vehicle.k_tf_n_per_m),
-    field!("vehicle.k_tr_n_per_m", "k_tr", "N/m", "rear tyre stiffness", POS, vehicle.k_tr_n_per_m),
-    field!("vehicle.l_f_m", "l_f", "m", "CG to front axle", POS, vehicle.l_f_m),
-    field!("vehicle.l_r_m", "l_r", "m", "CG to rear axle", POS, vehicle.l_r_m),
-    field!("vehicle.t_f_m", "t_f", "m", "front half-track", POS, vehicle.t_f_m),
-    field!("vehicle.t_r_m", "t_r", "m", "rear half-track", POS, vehicle.t_r_m),
-    field!("vehicle.h_os_m", "h_os", "m", "roll/pitch axis depth below the CG", NONNEG, vehicle.h_os_m),
-    field!("vehicle.i_sw", "i_sw", "1", "steering ratio", POS, vehicle.i_sw),
-    field!("speed_kmh", "u", "km/h", "constant forward speed", POS, speed_kmh),
-    field!("tyre.c_alpha_f_n_per_rad", "C_αf", "N/rad", "front cornering stiffness", POS, tyre.c_alpha_f_n_per_rad),
-    field!("tyre.c_alpha_r_n_per_rad", "C_αr", "N/rad", "rear cornering stiffness", POS, tyre.c_alpha_r_n_per_rad),
-    field!("tyre.c_x_n", "C_x", "N", "longitudinal slip stiffness", POS, tyre.c_x_n),
-    field!("tyre.mu0", "μ_0", "1", "road friction", POS, tyre.mu0),
-    field!("tyre.eps_r_s_per_m", "ε_r", "s/m", "friction speed reduction", NONNEG, tyre.eps_r_s_per_m),
-    field!("hydraulics.p0_mpa", "p_0", "MPa", "precharge pressure", NONNEG, hydraulics.p0_mpa),
-    field!("hydraulics.v10_l", "V_10", "L", "gas volume of G1/G2", POS, hydraulics.v10_l),
-    field!("hydraulics.v20_l", "V_20", "L", "gas volume of G3/G4", POS, hydraulics.v20_l),
-    field!("hydraulics.a_ft_cm2", "A_ft", "cm^2", "front top-chamber area", POS, hydraulics.a_ft_cm2),
-    field!("hydraulics.a_fb_cm2", "A_fb", "cm^2", "front bottom-chamber area", NONNEG, hydraulics.a_fb_cm2),
-    field!("hydraulics.a_rt_cm2", "A_rt", "cm^2", "rear top-chamber area", POS, hydraulics.a_rt_cm2),
-    field!("hydraulics.a_rb_cm2", "A_rb", "cm^2", "rear bottom-chamber area", NONNEG, hydraulics.a_rb_cm2),
+    field!("vehicle.m_s_kg", "m_s", "kg", "sprung mass", within(100.0, true, 1e4, true), vehicle.m_s_kg),
+    field!(
+        "vehicle.i_xx_kg_m2",
+        "I_xx",
+        "kg m^2",
+        "sprung-mass roll inertia",
+        within(10.0, true, 1e4, true),
+        vehicle.i_xx_kg_m2
+    ),
+    field!(
+        "vehicle.i_yy_kg_m2",
+        "I_yy",
+        "kg m^2",
+        "sprung-mass pitch inertia",
+        within(10.0, true, 5e4, true),
+        vehicle.i_yy_kg_m2
+    ),
+    field!(
+        "vehicle.i_zz_kg_m2",
+        "I_zz",
+        "kg m^2",
+        "vehicle yaw inertia",
+        within(10.0, true, 5e4, true),
+        vehicle.i_zz_kg_m2
+    ),
+    field!(
+        "vehicle.m_uf_kg",
+        "m_uf",
+        "kg",
+        "unsprung mass per front wheel",
+        within(10.0, true, 500.0, true),
+        vehicle.m_uf_kg
+    ),
+    field!(
+        "vehicle.m_ur_kg",
+        "m_ur",
+        "kg",
+        "unsprung mass per rear wheel",
+        within(10.0, true, 500.0, true),
+        vehicle.m_ur_kg
+    ),
+    field!(
+        "vehicle.c_sf_n_s_per_m",
+        "c_sf",
+        "N s/m",
+        "front damper",
+        within(0.0, true, 3e4, true),
+        vehicle.c_sf_n_s_per_m
+    ),
+    field!(
+        "vehicle.c_sr_n_s_per_m",
+        "c_sr",
+        "N s/m",
+        "rear damper",
+        within(0.0, true, 3e4, true),
+        vehicle.c_sr_n_s_per_m
+    ),
+    field!("vehicle.k_sf_n_per_m", "k_sf", "N/m", "front spring", within(1e3, true, 5e5, true), vehicle.k_sf_n_per_m),
+    field!("vehicle.k_sr_n_per_m", "k_sr", "N/m", "rear spring", within(1e3, true, 5e5, true), vehicle.k_sr_n_per_m),
+    field!(
+        "vehicle.c_tf_n_s_per_m",
+        "c_tf",
+        "N s/m",
+        "front tyre damping",
+        within(0.0, true, 3e3, true),
+        vehicle.c_tf_n_s_per_m
+    ),
+    field!(
+        "vehicle.c_tr_n_s_per_m",
+        "c_tr",
+        "N s/m",
+        "rear tyre damping",
+        within(0.0, true, 3e3, true),
+        vehicle.c_tr_n_s_per_m
+    ),
+    field!(
+        "vehicle.k_tf_n_per_m",
+        "k_tf",
+        "N/m",
+        "front tyre stiffness",
+        within(2e4, true, 2e6, true),
+        vehicle.k_tf_n_per_m
+    ),
+    field!(
+        "vehicle.k_tr_n_per_m",
+        "k_tr",
+        "N/m",
+        "rear tyre stiffness",
+        within(2e4, true, 2e6, true),
+        vehicle.k_tr_n_per_m
+    ),
+    field!("vehicle.l_f_m", "l_f", "m", "CG to front axle", within(0.3, true, 4.0, true), vehicle.l_f_m),
+    field!("vehicle.l_r_m", "l_r", "m", "CG to rear axle", within(0.3, true, 4.0, true), vehicle.l_r_m),
+    field!("vehicle.t_f_m", "t_f", "m", "front half-track", within(0.3, true, 2.0, true), vehicle.t_f_m),
+    field!("vehicle.t_r_m", "t_r", "m", "rear half-track", within(0.3, true, 2.0, true), vehicle.t_r_m),
+    field!(
+        "vehicle.h_os_m",
+        "h_os",
+        "m",
+        "roll/pitch axis depth below the CG",
+        within(0.0, true, 1.5, true),
+        vehicle.h_os_m
+    ),
+    field!("vehicle.i_sw", "i_sw", "1", "steering ratio", within(5.0, true, 50.0, true), vehicle.i_sw),
+    field!("speed_kmh", "u", "km/h", "constant forward speed", within(5.0, true, 250.0, true), speed_kmh),
+    field!(
+        "tyre.c_alpha_f_n_per_rad",
+        "C_αf",
+        "N/rad",
+        "front cornering stiffness",
+        within(1e3, true, 3e5, true),
+        tyre.c_alpha_f_n_per_rad
+    ),
+    field!(
+        "tyre.c_alpha_r_n_per_rad",
+        "C_αr",
+        "N/rad",
+        "rear cornering stiffness",
+        within(1e3, true, 3e5, true),
+        tyre.c_alpha_r_n_per_rad
+    ),
+    field!("tyre.c_x_n", "C_x", "N", "longitudinal slip stiffness", within(1e3, true, 3e5, true), tyre.c_x_n),
+    field!("tyre.mu0", "μ_0", "1", "road friction", within(0.1, true, 1.5, true), tyre.mu0),
+    field!(
+        "tyre.eps_r_s_per_m",
+        "ε_r",
+        "s/m",
+        "friction speed reduction",
+        within(0.0, true, 0.1, true),
+        tyre.eps_r_s_per_m
+    ),
+    field!("hydraulics.p0_mpa", "p_0", "MPa", "precharge pressure", within(0.0, true, 10.0, true), hydraulics.p0_mpa),
+    field!("hydraulics.v10_l", "V_10", "L", "gas volume of G1/G2", within(0.01, true, 10.0, true), hydraulics.v10_l),
+    field!("hydraulics.v20_l", "V_20", "L", "gas volume of G3/G4", within(0.01, true, 10.0, true), hydraulics.v20_l),
+    field!(
+        "hydraulics.a_ft_cm2",
+        "A_ft",
+        "cm^2",
+        "front top-chamber area",
+        within(0.0, false, 100.0, true),
+        hydraulics.a_ft_cm2
+    ),
+    field!(
+        "hydraulics.a_fb_cm2",
+        "A_fb",
+        "cm^2",
+        "front bottom-chamber area",
+        within(0.0, true, 100.0, true),
+        hydraulics.a_fb_cm2
+    ),
+    field!(
+        "hydraulics.a_rt_cm2",
+        "A_rt",
+        "cm^2",
+        "rear top-chamber area",
+        within(0.0, false, 100.0, true),
+        hydraulics.a_rt_cm2
+    ),
+    field!(
+        "hydraulics.a_rb_cm2",
+        "A_rb",
+        "cm^2",
+        "rear bottom-chamber area",
+        within(0.0, true, 100.0, true),
+        hydraulics.a_rb_cm2
+    ),
     field!(
         "hydraulics.r_vf_pa_s_per_m3",
         "R_vf",
         "Pa s/m^3",
         "front chamber valves",
-        NONNEG,
+        CHAMBER_VALVE,
         hydraulics.r_vf_pa_s_per_m3
     ),
     field!(
@@ -375,20 +526,20 @@ pub static PARAMETERS: &[ParamSpec] = &[
         "R_vr",
         "Pa s/m^3",
         "rear chamber valves",
-        NONNEG,
+        CHAMBER_VALVE,
         hydraulics.r_vr_pa_s_per_m3
     ),
-    field!("hydraulics.r_g1_pa_s_per_m3", "R_g1", "Pa s/m^3", "valve before G1", NONNEG, hydraulics.r_g1_pa_s_per_m3),
-    field!("hydraulics.r_g2_pa_s_per_m3", "R_g2", "Pa s/m^3", "valve before G2", NONNEG, hydraulics.r_g2_pa_s_per_m3),
-    field!("hydraulics.r_g3_pa_s_per_m3", "R_g3", "Pa s/m^3", "valve before G3", NONNEG, hydraulics.r_g3_pa_s_per_m3),
-    field!("hydraulics.r_g4_pa_s_per_m3", "R_g4", "Pa s/m^3", "valve before G4", NONNEG, hydraulics.r_g4_pa_s_per_m3),
-    field!("hydraulics.gamma", "γ", "1", "polytropic index", Range::new(1.0, true, 2.0, true), hydraulics.gamma),
+    field!("hydraulics.r_g1_pa_s_per_m3", "R_g1", "Pa s/m^3", "valve before G1", VALVE, hydraulics.r_g1_pa_s_per_m3),
+    field!("hydraulics.r_g2_pa_s_per_m3", "R_g2", "Pa s/m^3", "valve before G2", VALVE, hydraulics.r_g2_pa_s_per_m3),
+    field!("hydraulics.r_g3_pa_s_per_m3", "R_g3", "Pa s/m^3", "valve before G3", VALVE, hydraulics.r_g3_pa_s_per_m3),
+    field!("hydraulics.r_g4_pa_s_per_m3", "R_g4", "Pa s/m^3", "valve before G4", VALVE, hydraulics.r_g4_pa_s_per_m3),
+    field!("hydraulics.gamma", "γ", "1", "polytropic index", within(1.0, true, 2.0, true), hydraulics.gamma),
     field!(
         "hydraulics.branch_tau_min_s",
         "τ_b,min",
         "s",
         "quasi-static DHIS branch below",
-        NONNEG,
+        within(0.0, true, 1.0, true),
         hydraulics.branch_tau_min_s
     ),
     ParamSpec {
@@ -396,7 +547,7 @@ pub static PARAMETERS: &[ParamSpec] = &[
         symbol: "ΔA_f",
         unit: "cm^2",
         description: "front area difference A_ft - A_fb (sets both at constant lambda_a_f)",
-        range: POS,
+        range: within(0.0, false, 100.0, true),
         derived: true,
         get: |p| p.hydraulics.a_ft_cm2 - p.hydraulics.a_fb_cm2,
         set: |p, v| {
@@ -422,7 +573,7 @@ pub static PARAMETERS: &[ParamSpec] = &[
         symbol: "R_g1/R_g2",
         unit: "Pa s/m^3",
         description: "R_g1 and R_g2 together (Table 3's R_g1/R_g2)",
-        range: NONNEG,
+        range: VALVE,
         derived: true,
         get: |p| p.hydraulics.r_g1_pa_s_per_m3,
         set: |p, v| {
@@ -545,7 +696,7 @@ mod tests {
         p.vehicle.m_s_kg = -1.0;
         assert_eq!(
             p.validate().unwrap_err().to_string(),
-            "vehicle.m_s_kg = -1 is outside its valid range (0, inf) (kg)"
+            "vehicle.m_s_kg = -1 is outside its valid range [100, 10000] (kg)"
         );
         let mut p = Params::default();
         p.hydraulics.a_rb_cm2 = 16.0;
