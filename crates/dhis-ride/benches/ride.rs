@@ -18,8 +18,10 @@ fn ride(c: &mut Criterion) {
         group.bench_function(format!("{}/evaluation_3_modes_400_freq", s.label()), |b| {
             b.iter(|| Ride::new(black_box(&m)).unwrap().sigma(&grid, &Mode::PAPER))
         });
-        group.bench_function(format!("{}/linearise", s.label()), |b| b.iter(|| LinearModel::new(black_box(&m))));
-        let lin = LinearModel::new(&m);
+        group.bench_function(format!("{}/linearise", s.label()), |b| {
+            b.iter(|| LinearModel::new(black_box(&m)).unwrap())
+        });
+        let lin = LinearModel::new(&m).unwrap();
         group.bench_function(format!("{}/decompose", s.label()), |b| {
             b.iter(|| FrequencyResponse::new(black_box(lin.clone())).unwrap())
         });

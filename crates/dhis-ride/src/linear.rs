@@ -7,7 +7,7 @@
 //! then below 1e-9 relative, which the tests bound against analytic entries and against the
 //! half-step difference.
 
-use dhis_model::{Inputs, Model, N_STATES, State, idx};
+use dhis_model::{Inputs, Model, ModelFailure, N_STATES, State, idx};
 use faer::Mat;
 
 /// The mirror basis of a [`LinearModel`]: the orthogonal matrix P as sparse rows (at most
@@ -142,10 +142,21 @@ pub const FD_STEP: f64 = 1e-4;
 /// Road-input scales for the difference steps: height, m, and rate, m/s.
 const ROAD_SCALE: (f64, f64) = (1e-3, 0.1);
 
+/// Why a vehicle could not be linearised.
+#[derive(Clone, Debug, thiserror::Error, PartialEq)]
+pub enum LinearisationError {
+    /// The model failed at a difference step (a gas volume too small for the step, say).
+    #[error("linearisation: the model failed at a difference step: {0}")]
+    Model(#[from] ModelFailure),
+    /// An entry of the linear model is NaN or infinite.
+    #[error("linearisation: a non-finite entry in the state matrix (the parameters leave the model's numerical range)")]
+    NonFinite,
+}
+
 /// Derivative and outputs at state `y` with road input `inputs`.
-fn response(model: &Model, y: &State, inputs: &Inputs) -> ([f64; N_STATES], [f64; N_OUT]) {
+fn response(model: &Model, y: &State, inputs: &Inputs) -> Result<([f64; N_STATES], [f64; N_OUT]), ModelFailure> {
     let mut dy = [0.0; N_STATES];
-    let ev = model.evaluate(0.0, y, inputs, &mut dy).expect("the linearisation steps stay far inside the gas volumes");
+    let ev = model.evaluate(0.0, y, inputs, &mut dy)?;
     let acc = model.cg_acceleration(y, &dy);
     let (travel, _) = model.strut_extensions(y);
     let mut out = [0.0; N_OUT];
@@ -158,18 +169,18 @@ fn response(model: &Model, y: &State, inputs: &Inputs) -> ([f64; N_STATES], [f64
         out[5 + i] = ev.tyre_vertical_n[i] - model.fz0[i];
         out[9 + i] = travel[i];
     }
-    (dy, out)
+    Ok((dy, out))
 }
 
 impl LinearModel {
     /// Linearises `model` about static equilibrium in straight running at its speed.
-    pub fn new(model: &Model) -> Self {
+    pub fn new(model: &Model) -> Result<Self, LinearisationError> {
         Self::with_step(model, FD_STEP)
     }
 
     /// As [`LinearModel::new`] with difference steps of `step` times each state's scale (the
     /// tests bound the truncation error by halving it).
-    pub fn with_step(model: &Model, step: f64) -> Self {
+    pub fn with_step(model: &Model, step: f64) -> Result<Self, LinearisationError> {
         // Without precharge the branch state is neutral (no gas force depends on it): a zero
         // eigenvalue that feeds nothing back, dropped like X, Y and ψ.
         let dynamic_branch = model.hydraulic().is_some_and(|h| h.has_dynamic_branch() && h.p0 > 0.0);
@@ -200,7 +211,7 @@ impl LinearModel {
             let mut ym = [0.0; N_STATES];
             yp[j] = h;
             ym[j] = -h;
-            let (dy, out) = central(response(model, &yp, &rest), response(model, &ym, &rest), h);
+            let (dy, out) = central(response(model, &yp, &rest)?, response(model, &ym, &rest)?, h);
             for (row, &i) in lin.states.iter().enumerate() {
                 lin.a[(row, col)] = dy[i];
             }
@@ -220,7 +231,7 @@ impl LinearModel {
                     ip.road_m[w] = h;
                     im.road_m[w] = -h;
                 }
-                let (dy, out) = central(response(model, &zero, &ip), response(model, &zero, &im), h);
+                let (dy, out) = central(response(model, &zero, &ip)?, response(model, &zero, &im)?, h);
                 let (b, d) = if rate { (&mut lin.b_zdot, &mut lin.d_zdot) } else { (&mut lin.b_z, &mut lin.d_z) };
                 for (row, &i) in lin.states.iter().enumerate() {
                     b[(row, w)] = dy[i];
@@ -230,7 +241,11 @@ impl LinearModel {
                 }
             }
         }
-        lin
+        let finite = |m: &Mat<f64>| (0..m.nrows()).all(|i| (0..m.ncols()).all(|j| m[(i, j)].is_finite()));
+        if ![&lin.a, &lin.b_z, &lin.b_zdot, &lin.c, &lin.d_z, &lin.d_zdot].into_iter().all(finite) {
+            return Err(LinearisationError::NonFinite);
+        }
+        Ok(lin)
     }
 
     /// Number of states.

@@ -117,6 +117,9 @@ pub enum RideError {
     /// The linear model has no stationary response.
     #[error(transparent)]
     Response(#[from] ResponseError),
+    /// The vehicle could not be linearised.
+    #[error(transparent)]
+    Linearisation(#[from] crate::linear::LinearisationError),
 }
 
 /// The quantities integrated over the band, weighted and unweighted.
@@ -214,7 +217,7 @@ pub struct PsdPoint {
 impl Ride {
     /// Linearises `model` and decomposes its state matrix.
     pub fn new(model: &Model) -> Result<Self, RideError> {
-        Self::from_linear(LinearModel::new(model), model.wheelbase_m() / model.u)
+        Self::from_linear(LinearModel::new(model)?, model.wheelbase_m() / model.u)
     }
 
     /// A ride evaluation of any linear model whose rear wheels see the front input `delay_s`
