@@ -282,11 +282,17 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
     result.map_err(io_err(path))
 }
 
-/// Where a file is written before it is renamed to `path`.
+/// Where a file is written before it is renamed to `path`: `NAME.PID.partial`, so processes
+/// writing the same file (the tasks of a sharded study writing its manifest) never share one.
 pub fn partial_path(path: &Path) -> PathBuf {
     let mut name = path.file_name().map(|n| n.to_os_string()).unwrap_or_default();
-    name.push(".partial");
+    name.push(format!(".{}.partial", std::process::id()));
     path.with_file_name(name)
+}
+
+/// Whether `name` is a file dhis writes before renaming it into place.
+pub fn is_partial(name: &str) -> bool {
+    name.ends_with(".partial")
 }
 
 /// The key-value metadata and the row count of a Parquet file, from its footer alone.

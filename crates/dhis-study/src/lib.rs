@@ -5,6 +5,7 @@
 pub mod analysis;
 pub mod gsa;
 pub mod io;
+pub mod lock;
 pub mod progress;
 pub mod records;
 pub mod runner;
@@ -16,7 +17,7 @@ pub use analysis::{AnalysisError, Analyzed, analyze};
 pub use io::{FileError, Frame, write_atomic, write_parquet};
 pub use progress::{Progress, Silent};
 pub use records::{RunRow, SensitivityRow, Status, psd_batch, runs_batch, timeseries_batch};
-pub use runner::{Manifest, RunError, RunOptions, Summary, assemble, read_manifest, run_study};
+pub use runner::{Manifest, RunError, RunOptions, Summary, assemble, merge, read_manifest, run_study};
 pub use study::{Analysis, Design, Study, StudyError, StudySource};
 
 /// The paper's studies, built in so `dhis reproduce` needs no files: (name, TOML text).

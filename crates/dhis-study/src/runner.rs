@@ -21,6 +21,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::analysis::{self, AnalysisError};
 use crate::io::{self, FileError, Frame, ParquetSink};
+use crate::lock::{self, LockError};
 use crate::progress::Progress;
 use crate::records::{RunRow, Status, runs_batch, timeseries_batch};
 use crate::schema::{self, col, key};
@@ -38,30 +39,82 @@ pub enum RunError {
     /// The sensitivity summaries could not be computed.
     #[error(transparent)]
     Analysis(#[from] AnalysisError),
-    /// The output folder holds parts of another study.
+    /// The output folder is in use by another process.
+    #[error(transparent)]
+    Lock(#[from] LockError),
+    /// The output folder holds parts of another study or another dhis version.
     #[error(
-        "{}: holds parts of another study ({found}, this one is {expected}); remove the folder or choose another --out",
+        "{}: holds parts of another study or dhis version ({found}; this study is {expected}); \
+         `--overwrite` discards them, or choose another --out",
         .dir.display()
     )]
     OtherStudy {
         /// The parts folder.
         dir: PathBuf,
-        /// Hash of the study in the folder.
+        /// What the folder holds: study hash and version.
         found: String,
         /// Hash of the study being run.
         expected: String,
     },
+    /// The output folder holds the finished results of another study.
+    #[error(
+        "{}: holds the results of study `{name}` ({found}), not of this one ({expected}); \
+         `--overwrite` replaces them, or choose another --out",
+        .dir.display()
+    )]
+    OtherResults {
+        /// The folder.
+        dir: PathBuf,
+        /// Name of the study found.
+        name: String,
+        /// Its hash.
+        found: String,
+        /// This study's hash.
+        expected: String,
+    },
+    /// Parts of this study from an interrupted run, met by a run without `--resume`.
+    #[error(
+        "{}: holds {done} finished chunks of this study from an interrupted run; \
+         `--resume` finishes it, `--overwrite` starts afresh",
+        .dir.display()
+    )]
+    Unfinished {
+        /// The parts folder.
+        dir: PathBuf,
+        /// Chunks found.
+        done: usize,
+    },
+    /// A file in the parts folder that is not a part of this study.
+    #[error("{}: {why}; remove it, or `--overwrite` to start afresh", .path.display())]
+    Foreign {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with it.
+        why: String,
+    },
     /// A manifest that cannot be read.
-    #[error("{}: unreadable manifest: {source}", .path.display())]
+    #[error("{}: unreadable manifest: {cause}; `--overwrite` starts afresh", .path.display())]
     Manifest {
         /// The manifest file.
         path: PathBuf,
         /// The parse error.
-        source: serde_json::Error,
+        cause: serde_json::Error,
+    },
+    /// The study a manifest records could not be rebuilt (its file changed, a CSV moved).
+    #[error(
+        "{}: the study these parts were made from cannot be rebuilt: {why}",
+        .path.display()
+    )]
+    Rebuild {
+        /// The manifest.
+        path: PathBuf,
+        /// Why.
+        why: String,
     },
     /// Chunks missing when assembling.
     #[error(
-        "{missing} of {total} chunks are missing (first: {first}); run the remaining shards or rerun with --resume"
+        "{missing} of {total} chunks are missing (first: chunk {first}); run the remaining shards or \
+         rerun with --resume (`dhis status` lists them)"
     )]
     MissingChunks {
         /// Chunks missing.
@@ -71,7 +124,8 @@ pub enum RunError {
         /// The first missing chunk.
         first: usize,
     },
-    /// Stopped on request (Ctrl-C or the test hook) with `done` of `total` chunks on disk.
+    /// Stopped on request (Ctrl-C, SIGTERM or the test hook) with `done` of `total` chunks on
+    /// disk.
     #[error("interrupted after {done} of {total} chunks; rerun with --resume to finish")]
     Interrupted {
         /// Chunks finished.
@@ -87,16 +141,18 @@ pub struct RunOptions<'a> {
     pub out: PathBuf,
     /// Keep finished parts and compute only the missing ones.
     pub resume: bool,
+    /// Discard another study's results or parts in the folder instead of refusing.
+    pub overwrite: bool,
     /// `(k, n)`: compute only chunks with index ≡ k−1 (mod n), leave them as parts.
     pub shard: Option<(usize, usize)>,
-    /// Set from outside (Ctrl-C) to stop after the chunk in flight.
+    /// Set from outside (Ctrl-C, SIGTERM) to stop after the chunk in flight.
     pub stop: &'a AtomicBool,
     /// Test hook: stop as if interrupted after this many chunks.
     pub stop_after_chunks: Option<usize>,
 }
 
 /// Counts of a finished run.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct Summary {
     /// Rows with status ok.
     pub ok: u64,
@@ -108,6 +164,12 @@ pub struct Summary {
     pub computed_chunks: usize,
     /// Chunks in the study (or in this shard).
     pub chunks: usize,
+    /// Damaged parts found and recomputed.
+    pub recomputed: Vec<usize>,
+    /// The folder already held this study's complete results; nothing was done.
+    pub already_complete: bool,
+    /// Why the sensitivity summaries were not written, when failed runs stopped them.
+    pub summaries_refused: Option<String>,
 }
 
 impl Summary {
@@ -133,6 +195,8 @@ pub struct Manifest {
     pub chunk_points: usize,
     /// Chunks in all.
     pub chunks: usize,
+    /// Rows each design point gives.
+    pub rows_per_point: u64,
     /// The study file, so `merge` can rebuild the study from the parts alone.
     pub source: crate::study::StudySource,
 }
@@ -145,6 +209,21 @@ impl Manifest {
             && self.points == other.points
             && self.chunk_points == other.chunk_points
     }
+
+    /// Design points of chunk `c`.
+    pub fn chunk_range(&self, c: usize) -> std::ops::Range<usize> {
+        c * self.chunk_points..((c + 1) * self.chunk_points).min(self.points)
+    }
+
+    /// Rows of chunk `c`'s runs part.
+    pub fn chunk_rows(&self, c: usize) -> u64 {
+        self.chunk_range(c).len() as u64 * self.rows_per_point
+    }
+
+    /// The chunks shard `k` of `n` computes.
+    pub fn shard_chunks(&self, k: usize, n: usize) -> Vec<usize> {
+        (0..self.chunks).filter(|c| c % n == k - 1).collect()
+    }
 }
 
 /// The handling time series of one (run, suspension).
@@ -154,8 +233,22 @@ fn parts_dir(out: &Path) -> PathBuf {
     out.join("parts")
 }
 
-fn chunk_path(out: &Path, kind: &str, chunk: usize) -> PathBuf {
+/// The part file of `kind` (`runs`, `timeseries`) for chunk `chunk` under `out`.
+pub fn chunk_path(out: &Path, kind: &str, chunk: usize) -> PathBuf {
     parts_dir(out).join(format!("{kind}-{chunk:06}.parquet"))
+}
+
+/// Rows one design point of `study` gives: suspensions × (handling + ride modes).
+pub fn rows_per_point(study: &Study) -> u64 {
+    let per: usize = study
+        .analyses
+        .iter()
+        .map(|a| match a {
+            Analysis::Handling => 1,
+            Analysis::Ride => study.modes.len(),
+        })
+        .sum();
+    (per * study.suspensions.len()) as u64
 }
 
 /// The manifest of `study` as it would be written.
@@ -167,22 +260,14 @@ pub fn manifest(study: &Study) -> Manifest {
         points,
         chunk_points: CHUNK_POINTS,
         chunks: points.div_ceil(CHUNK_POINTS),
+        rows_per_point: rows_per_point(study),
         source: study.source.clone(),
     }
 }
 
 /// Rows runs.parquet of `study` holds when complete.
 pub fn expected_rows(study: &Study) -> u64 {
-    let per_point: usize = study
-        .analyses
-        .iter()
-        .map(|a| match a {
-            Analysis::Handling => 1,
-            Analysis::Ride => study.modes.len(),
-        })
-        .sum::<usize>()
-        * study.suspensions.len();
-    (study.design.len() as u64).saturating_mul(per_point as u64)
+    (study.design.len() as u64).saturating_mul(rows_per_point(study))
 }
 
 /// The metadata of a final file of `study` with `layout`.
@@ -201,84 +286,311 @@ fn part_metadata(study: &Study, layout: &schema::Layout, chunk: usize) -> Vec<(S
     io::metadata(layout, &[(key::STUDY_HASH, study.hash()), (key::CHUNK, chunk.to_string())])
 }
 
-/// Runs `study` as `opts` say; returns the row counts once every chunk is done.
-pub fn run_study(study: &Study, opts: &RunOptions<'_>, progress: &dyn Progress) -> Result<Summary, RunError> {
+/// What a folder's final runs.parquet says of itself.
+struct Finished {
+    name: String,
+    hash: String,
+    complete: bool,
+}
+
+fn finished(out: &Path) -> Option<Finished> {
+    let path = out.join("runs.parquet");
+    if !path.exists() {
+        return None;
+    }
+    // An unreadable final file is not a result; it is replaced like a missing one.
+    let (meta, rows) = io::read_footer(&path).ok()?;
+    let name = meta
+        .get(key::STUDY)
+        .and_then(|s| serde_json::from_str::<serde_json::Value>(s).ok())
+        .and_then(|v| v.get("name")?.as_str().map(str::to_string))
+        .unwrap_or_default();
+    let expected = meta.get(key::ROWS).and_then(|r| r.parse::<u64>().ok());
+    Some(Finished {
+        name,
+        hash: meta.get(key::STUDY_HASH).cloned().unwrap_or_default(),
+        complete: expected == Some(rows),
+    })
+}
+
+/// The final files a study writes into its folder.
+const FINAL_FILES: [&str; 4] = ["runs.parquet", "timeseries.parquet", "sensitivity.parquet", "sensitivity.md"];
+
+fn remove_final_files(out: &Path) -> Result<(), FileError> {
+    for f in FINAL_FILES {
+        let p = out.join(f);
+        if p.exists() {
+            fs::remove_file(&p).map_err(|source| FileError::Io { path: p, source })?;
+        }
+    }
+    Ok(())
+}
+
+/// The state of one part file.
+enum PartState {
+    Good,
+    Damaged(String),
+}
+
+/// Checks a part against the manifest: readable, this study's, the chunk it is named for, the
+/// right row count and run range, every page decodable.
+fn check_part(path: &Path, m: &Manifest, kind: &str, chunk: usize) -> Result<PartState, RunError> {
+    let foreign = |why: String| RunError::Foreign { path: path.to_path_buf(), why };
+    let (meta, rows) = match io::read_footer(path) {
+        Ok(x) => x,
+        Err(e) => return Ok(PartState::Damaged(format!("unreadable ({e})"))),
+    };
+    if meta.get(key::LAYOUT).map(String::as_str) != Some(kind) {
+        return Err(foreign(format!(
+            "not a part of this study (a `{}` file, not a {kind} part)",
+            meta.get(key::LAYOUT).map_or("foreign", String::as_str)
+        )));
+    }
+    if meta.get(key::STUDY_HASH) != Some(&m.study_hash) {
+        return Err(foreign(format!(
+            "not a part of this study (its study hash is {})",
+            meta.get(key::STUDY_HASH).map_or("missing", String::as_str)
+        )));
+    }
+    if meta.get(key::CHUNK).and_then(|c| c.parse::<usize>().ok()) != Some(chunk) {
+        return Err(foreign(format!("holds chunk {:?}, not chunk {chunk}", meta.get(key::CHUNK))));
+    }
+    if kind == "runs" && rows != m.chunk_rows(chunk) {
+        return Ok(PartState::Damaged(format!("{rows} rows, expected {}", m.chunk_rows(chunk))));
+    }
+    let f = match Frame::read(path, None) {
+        Ok(f) => f,
+        Err(e) => return Ok(PartState::Damaged(format!("undecodable ({e})"))),
+    };
+    let range = m.chunk_range(chunk);
+    let runs = f.int(col::RUN).map_err(RunError::File)?;
+    let in_range = runs.iter().all(|r| r.is_some_and(|r| (range.start as i64..range.end as i64).contains(&r)));
+    let ordered = runs.windows(2).all(|w| w[0] <= w[1]);
+    if !in_range || !ordered {
+        return Ok(PartState::Damaged(format!("runs outside {}..{} or out of order", range.start, range.end)));
+    }
+    Ok(PartState::Good)
+}
+
+/// Parses a part file name: (`runs` or `timeseries`, chunk).
+fn part_name(name: &str) -> Option<(&str, usize)> {
+    let stem = name.strip_suffix(".parquet")?;
+    let (kind, n) = stem.rsplit_once('-')?;
+    if !matches!(kind, "runs" | "timeseries") || n.len() != 6 {
+        return None;
+    }
+    Some((kind, n.parse().ok()?))
+}
+
+/// Looks at every file under `out/parts`: removes stale partial files (only when `exclusive`:
+/// nobody else is writing), refuses foreign files, and removes damaged parts of `chunks` so
+/// they are recomputed. Returns the chunks whose parts were damaged.
+fn verify_parts(m: &Manifest, out: &Path, chunks: &[usize], exclusive: bool) -> Result<Vec<usize>, RunError> {
+    let dir = parts_dir(out);
     let io_err = |path: &Path| {
         let path = path.to_path_buf();
         move |source| FileError::Io { path, source }
     };
-    let parts = parts_dir(&opts.out);
-    let m = manifest(study);
-    let manifest_path = parts.join("manifest.json");
-    let text = serde_json::to_string_pretty(&m).unwrap_or_default();
-    if parts.exists() {
-        let existing = match fs::read_to_string(&manifest_path) {
-            Ok(t) => Some(
-                serde_json::from_str::<Manifest>(&t)
-                    .map_err(|source| RunError::Manifest { path: manifest_path.clone(), source })?,
-            ),
-            Err(_) => None,
+    let mut damaged = Vec::new();
+    let entries = fs::read_dir(&dir).map_err(io_err(&dir))?;
+    for e in entries {
+        let e = e.map_err(io_err(&dir))?;
+        let name = e.file_name().to_string_lossy().into_owned();
+        let path = e.path();
+        if name == "manifest.json" || name.starts_with(".shard-") {
+            continue;
+        }
+        if io::is_partial(&name) {
+            if exclusive {
+                let _ = fs::remove_file(&path);
+            }
+            continue;
+        }
+        let Some((kind, c)) = part_name(&name) else {
+            if exclusive {
+                return Err(RunError::Foreign { path, why: "not a file dhis writes into parts/".into() });
+            }
+            continue;
         };
-        let reuse = (opts.resume || opts.shard.is_some()) && existing.as_ref().is_some_and(|e| e.compatible(&m));
-        if let Some(e) = existing.as_ref().filter(|e| !e.compatible(&m))
-            && opts.resume
-        {
+        if c >= m.chunks {
+            return Err(RunError::Foreign {
+                path,
+                why: format!("chunk {c} is beyond this study's {} chunks", m.chunks),
+            });
+        }
+        if !chunks.contains(&c) {
+            continue;
+        }
+        if let PartState::Damaged(_why) = check_part(&path, m, kind, c)? {
+            // The runs part marks a chunk complete; dropping it (and its time series) recomputes it.
+            for k in ["runs", "timeseries"] {
+                let _ = fs::remove_file(chunk_path(out, k, c));
+            }
+            if !damaged.contains(&c) {
+                damaged.push(c);
+            }
+        }
+    }
+    damaged.sort_unstable();
+    Ok(damaged)
+}
+
+/// Reads and parses `out/parts/manifest.json`, if there is one.
+fn existing_manifest(out: &Path) -> Result<Option<Manifest>, RunError> {
+    let path = parts_dir(out).join("manifest.json");
+    match fs::read_to_string(&path) {
+        Ok(t) => serde_json::from_str(&t).map(Some).map_err(|cause| RunError::Manifest { path, cause }),
+        Err(_) => Ok(None),
+    }
+}
+
+/// Whether a parts folder holds anything but locks.
+fn has_parts(out: &Path) -> bool {
+    fs::read_dir(parts_dir(out))
+        .map(|d| d.flatten().any(|e| !e.file_name().to_string_lossy().starts_with(".shard-")))
+        .unwrap_or(false)
+}
+
+/// Runs `study` as `opts` say; returns the row counts once every chunk is done.
+pub fn run_study(study: &Study, opts: &RunOptions<'_>, progress: &dyn Progress) -> Result<Summary, RunError> {
+    let out = &opts.out;
+    let what = match opts.shard {
+        Some((k, n)) => format!("dhis run {} --shard {k}/{n}", study.source.path),
+        None => format!("dhis run {}", study.source.path),
+    };
+    let mode = if opts.shard.is_some() { lock::Mode::Shared } else { lock::Mode::Exclusive };
+    let _folder = lock::lock_folder(out, mode, &what)?;
+    let _shard = opts
+        .shard
+        .map(|(k, n)| lock::lock_file(&lock::shard_lock_path(out, k, n), lock::Mode::Exclusive, &what))
+        .transpose()?;
+    let m = manifest(study);
+    let parts = parts_dir(out);
+
+    // Finished results in the folder: this study's (nothing to do on --resume) or another's.
+    if let Some(f) = finished(out) {
+        if f.hash != m.study_hash {
+            if !opts.overwrite {
+                return Err(RunError::OtherResults {
+                    dir: out.clone(),
+                    name: f.name,
+                    found: f.hash,
+                    expected: m.study_hash,
+                });
+            }
+            remove_final_files(out)?;
+        } else if f.complete && !has_parts(out) && (opts.resume || opts.shard.is_some()) {
+            let mut summary = Summary { already_complete: true, chunks: m.chunks, ..Summary::default() };
+            count_statuses(&out.join("runs.parquet"), &mut summary)?;
+            return Ok(summary);
+        }
+    }
+
+    // Parts in the folder: reuse this study's on --resume (or as a shard), refuse anything else.
+    match existing_manifest(out) {
+        Err(e) if !opts.overwrite => return Err(e),
+        Ok(Some(e)) if !e.compatible(&m) && !opts.overwrite => {
             return Err(RunError::OtherStudy {
                 dir: parts.clone(),
-                found: e.study_hash.clone(),
+                found: format!("{} from dhis {}", e.study_hash, e.version),
                 expected: m.study_hash,
             });
         }
-        if !reuse {
-            fs::remove_dir_all(&parts).map_err(io_err(&parts))?;
+        Ok(Some(e)) if e.compatible(&m) && !opts.resume && opts.shard.is_none() && !opts.overwrite => {
+            let done = (0..m.chunks).filter(|&c| chunk_path(out, "runs", c).exists()).count();
+            if done > 0 {
+                return Err(RunError::Unfinished { dir: parts.clone(), done });
+            }
         }
+        Ok(None) if has_parts(out) && !opts.overwrite => {
+            return Err(RunError::Foreign { path: parts.clone(), why: "holds files but no manifest.json".into() });
+        }
+        _ => {}
     }
-    fs::create_dir_all(&parts).map_err(io_err(&parts))?;
-    io::write_atomic(&manifest_path, text.as_bytes())?;
+    let reuse = existing_manifest(out).ok().flatten().is_some_and(|e| e.compatible(&m)) && !opts.overwrite;
+    if parts.exists() && !reuse {
+        if opts.shard.is_some() {
+            // Shards share the folder: only a folder nobody else uses may be cleared.
+            let _alone = lock::lock_folder(out, lock::Mode::Exclusive, &what);
+        }
+        clear_parts(&parts)?;
+    }
+    fs::create_dir_all(&parts).map_err(|source| FileError::Io { path: parts.clone(), source })?;
+    let manifest_path = parts.join("manifest.json");
+    if !reuse {
+        io::write_atomic(&manifest_path, serde_json::to_string_pretty(&m).unwrap_or_default().as_bytes())?;
+    }
 
-    let mine: Vec<usize> = (0..m.chunks).filter(|c| opts.shard.is_none_or(|(k, n)| c % n == k - 1)).collect();
-    let todo: Vec<usize> = mine.iter().copied().filter(|&c| !chunk_path(&opts.out, "runs", c).exists()).collect();
-    let chunk_len = |c: usize| ((c + 1) * CHUNK_POINTS).min(m.points) - c * CHUNK_POINTS;
-    progress.start(todo.iter().map(|&c| chunk_len(c) as u64).sum());
+    let mine: Vec<usize> = match opts.shard {
+        Some((k, n)) => m.shard_chunks(k, n),
+        None => (0..m.chunks).collect(),
+    };
+    let recomputed = verify_parts(&m, out, &mine, opts.shard.is_none())?;
+    let todo: Vec<usize> = mine.iter().copied().filter(|&c| !chunk_path(out, "runs", c).exists()).collect();
+    progress.start(todo.iter().map(|&c| m.chunk_range(c).len() as u64).sum());
     let grid = RideGrid::new(&study.ride, study.params.speed_m_s()).ok();
     let params: Vec<Parameter> = schema::parameter_columns().collect();
     let mut computed = 0;
+    let stopped =
+        |computed: usize| opts.stop.load(Ordering::Relaxed) || opts.stop_after_chunks.is_some_and(|k| computed >= k);
     for &c in &todo {
-        if opts.stop.load(Ordering::Relaxed) || opts.stop_after_chunks.is_some_and(|k| computed >= k) {
+        if stopped(computed) {
             progress.finish();
             return Err(RunError::Interrupted { done: mine.len() - todo.len() + computed, total: mine.len() });
         }
-        let range = c * CHUNK_POINTS..((c + 1) * CHUNK_POINTS).min(m.points);
+        let range = m.chunk_range(c);
         let n_points = range.len() as u64;
         let results: Vec<(Vec<RunRow>, Vec<Series>)> =
-            range.into_par_iter().map(|i| run_point(study, &params, i, grid.as_ref())).collect();
+            range.into_par_iter().map(|i| guarded_point(study, &params, i, grid.as_ref())).collect();
         let (rows, series): (Vec<Vec<RunRow>>, Vec<Vec<Series>>) = results.into_iter().unzip();
         let rows: Vec<RunRow> = rows.into_iter().flatten().collect();
         if study.timeseries {
             let series: Vec<Series> = series.into_iter().flatten().collect();
             let meta = part_metadata(study, schema::timeseries(), c);
-            io::write_parquet(
-                &chunk_path(&opts.out, "timeseries", c),
-                &timeseries_batch(&study.name, &series, &meta)?,
-            )?;
+            io::write_parquet(&chunk_path(out, "timeseries", c), &timeseries_batch(&study.name, &series, &meta)?)?;
         }
         // The runs part is written last: its presence marks the chunk complete.
         let meta = part_metadata(study, schema::runs(), c);
-        io::write_parquet(&chunk_path(&opts.out, "runs", c), &runs_batch(&study.name, &rows, &meta)?)?;
+        io::write_parquet(&chunk_path(out, "runs", c), &runs_batch(&study.name, &rows, &meta)?)?;
         computed += 1;
         progress.advance(n_points);
     }
     progress.finish();
-    let mut summary = Summary { computed_chunks: computed, chunks: mine.len(), ..Summary::default() };
+    // A stop during the last chunk still stops: the parts are kept and --resume assembles them.
+    if computed > 0 && opts.stop.load(Ordering::Relaxed) {
+        return Err(RunError::Interrupted { done: mine.len(), total: mine.len() });
+    }
+    let mut summary = Summary { computed_chunks: computed, chunks: mine.len(), recomputed, ..Summary::default() };
     if opts.shard.is_none() {
-        summary = Summary { computed_chunks: computed, ..assemble(study, std::slice::from_ref(&opts.out), &opts.out)? };
-        fs::remove_dir_all(&parts).map_err(io_err(&parts))?;
+        let assembled = assemble(study, std::slice::from_ref(out), out)?;
+        summary = Summary { computed_chunks: computed, recomputed: summary.recomputed, ..assembled };
+        clear_parts(&parts)?;
     } else {
         for c in &mine {
-            count_statuses(&chunk_path(&opts.out, "runs", *c), &mut summary)?;
+            count_statuses(&chunk_path(out, "runs", *c), &mut summary)?;
         }
     }
     Ok(summary)
+}
+
+/// Removes a parts folder but the shard locks other tasks may hold.
+fn clear_parts(parts: &Path) -> Result<(), FileError> {
+    let Ok(entries) = fs::read_dir(parts) else { return Ok(()) };
+    for e in entries.flatten() {
+        if e.file_name().to_string_lossy().starts_with(".shard-") {
+            continue;
+        }
+        let p = e.path();
+        let r = if p.is_dir() { fs::remove_dir_all(&p) } else { fs::remove_file(&p) };
+        r.map_err(|source| FileError::Io { path: p, source })?;
+    }
+    // Empty once no shard lock is left; a lock file of a finished shard is harmless.
+    let _ = fs::remove_dir(parts);
+    let leftover = fs::read_dir(parts).map(|d| d.flatten().count()).unwrap_or(0);
+    if leftover > 0 && lock::held_shard_locks(parts.parent().unwrap_or(parts)).is_empty() {
+        let _ = fs::remove_dir_all(parts);
+    }
+    Ok(())
 }
 
 fn count_statuses(path: &Path, summary: &mut Summary) -> Result<(), FileError> {
@@ -293,7 +605,74 @@ fn count_statuses(path: &Path, summary: &mut Summary) -> Result<(), FileError> {
 pub fn read_manifest(dir: &Path) -> Result<Manifest, RunError> {
     let path = parts_dir(dir).join("manifest.json");
     let text = fs::read_to_string(&path).map_err(|source| FileError::Io { path: path.clone(), source })?;
-    serde_json::from_str(&text).map_err(|source| RunError::Manifest { path, source })
+    serde_json::from_str(&text).map_err(|cause| RunError::Manifest { path, cause })
+}
+
+/// The study a manifest records, rebuilt from its source and checked against its hash.
+pub fn manifest_study(dir: &Path, m: &Manifest) -> Result<Study, RunError> {
+    let path = parts_dir(dir).join("manifest.json");
+    let study = Study::parse(Path::new(&m.source.path), &m.source.text)
+        .map_err(|e| RunError::Rebuild { path: path.clone(), why: e.to_string() })?;
+    if study.hash() != m.study_hash {
+        return Err(RunError::Rebuild {
+            path,
+            why: format!("it now hashes to {}, the parts to {} (a file it reads changed)", study.hash(), m.study_hash),
+        });
+    }
+    Ok(study)
+}
+
+/// `dhis merge`: joins the parts under `dirs` (the shards of one study, wherever they ran) into
+/// the final files in `out`, after checking every part.
+pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<(Study, Summary), RunError> {
+    let mut locks = Vec::new();
+    let mut seen: Vec<PathBuf> = Vec::new();
+    for d in dirs.iter().map(PathBuf::as_path).chain([out]) {
+        let key = fs::canonicalize(d).unwrap_or_else(|_| d.to_path_buf());
+        if !seen.contains(&key) {
+            locks.push(lock::lock_folder(d, lock::Mode::Exclusive, "dhis merge")?);
+            seen.push(key);
+        }
+    }
+    let m = read_manifest(&dirs[0])?;
+    for d in &dirs[1..] {
+        let other = read_manifest(d)?;
+        if !other.compatible(&m) {
+            return Err(RunError::OtherStudy {
+                dir: parts_dir(d),
+                found: format!("{} from dhis {}", other.study_hash, other.version),
+                expected: m.study_hash.clone(),
+            });
+        }
+    }
+    let study = manifest_study(&dirs[0], &m)?;
+    if let Some(f) = finished(out).filter(|f| f.hash != m.study_hash) {
+        if !overwrite {
+            return Err(RunError::OtherResults {
+                dir: out.to_path_buf(),
+                name: f.name,
+                found: f.hash,
+                expected: m.study_hash,
+            });
+        }
+        remove_final_files(out)?;
+    }
+    let all: Vec<usize> = (0..m.chunks).collect();
+    for d in dirs {
+        let damaged = verify_parts(&m, d, &all, true)?;
+        if let Some(&c) = damaged.first() {
+            return Err(RunError::Foreign {
+                path: chunk_path(d, "runs", c),
+                why: format!(
+                    "{} damaged part(s) removed (first: chunk {c}); rerun their shard to recompute them",
+                    damaged.len()
+                ),
+            });
+        }
+    }
+    let summary = assemble(&study, dirs, out)?;
+    drop(locks);
+    Ok((study, summary))
 }
 
 /// Joins the parts found under `dirs` (one run, or the shards of one) into `out`: runs.parquet
@@ -326,7 +705,17 @@ pub fn assemble(study: &Study, dirs: &[PathBuf], out: &Path) -> Result<Summary, 
     }
     let mut summary = Summary { chunks: m.chunks, ..Summary::default() };
     count_statuses(&out.join("runs.parquet"), &mut summary)?;
-    analysis::write_summaries(study, out)?;
+    match analysis::write_summaries(study, out) {
+        Ok(_) => {}
+        // Failed runs under failed = "fail": the rows are written, the summaries are not.
+        Err(e @ AnalysisError::Estimate { source: dhis_gsa::GsaError::FailedRuns { .. }, .. }) => {
+            for f in ["sensitivity.parquet", "sensitivity.md"] {
+                let _ = fs::remove_file(out.join(f));
+            }
+            summary.summaries_refused = Some(e.to_string());
+        }
+        Err(e) => return Err(e.into()),
+    }
     Ok(summary)
 }
 
@@ -352,62 +741,126 @@ fn concat_parquet(
     sink.finish()
 }
 
+/// [`run_point`], with any panic turned into failed rows that say so: one bad design point
+/// never takes the study down.
+fn guarded_point(study: &Study, params: &[Parameter], i: usize, grid: Option<&RideGrid>) -> (Vec<RunRow>, Vec<Series>) {
+    guarded(study, params, i, || run_point(study, params, i, grid))
+}
+
+fn guarded(
+    study: &Study,
+    params: &[Parameter],
+    i: usize,
+    work: impl FnOnce() -> (Vec<RunRow>, Vec<Series>),
+) -> (Vec<RunRow>, Vec<Series>) {
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(work)) {
+        Ok(r) => r,
+        Err(payload) => {
+            let what = payload
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_default();
+            let message = format!("internal error in dhis ({what}); please report it with the study file");
+            let (rows, _) = failed_point(study, params, i, &message);
+            (rows, Vec::new())
+        }
+    }
+}
+
+/// What every row of one design point shares.
+struct Point {
+    run: u64,
+    axis: Option<&'static str>,
+    role: crate::study::PointRole,
+    values: Arc<[Option<f64>]>,
+    manoeuvre_kind: &'static str,
+    setup: Result<dhis_model::Setup, String>,
+}
+
+impl Point {
+    fn new(study: &Study, params: &[Parameter], i: usize) -> Self {
+        let (axis, assignments) = study.design.point(i);
+        let setup = study.point_setup(i).map_err(|e| e.to_string());
+        let fallback = study.setup();
+        let used = setup.as_ref().unwrap_or(&fallback);
+        // Assigned parameters are recorded as designed, not read back: ΔA_f and λ_Af are derived
+        // from the two areas, and the round trip would perturb them in the last bit (enough for
+        // a Morris step to seem to move two factors).
+        let values: Arc<[Option<f64>]> = params
+            .iter()
+            .map(|p| assignments.iter().find(|(n, _)| *n == p.name()).map(|a| a.1).or_else(|| p.get(used)))
+            .collect();
+        let manoeuvre_kind = used.manoeuvre.kind();
+        Self { run: i as u64, axis, role: study.design.role(i), values, manoeuvre_kind, setup }
+    }
+
+    fn row(&self, study: &Study, suspension: Suspension, analysis: Analysis, mode: Option<Mode>) -> RunRow {
+        RunRow {
+            run: self.run,
+            suspension,
+            analysis,
+            mode,
+            axis: self.axis,
+            role: self.role.clone(),
+            values: self.values.clone(),
+            manoeuvre_kind: self.manoeuvre_kind,
+            integrator: study.integrator,
+            ride_settings: study.ride,
+            handling: None,
+            ride: None,
+            rhs_evals: None,
+            status: Status::Ok,
+            message: None,
+        }
+    }
+}
+
+fn failed(r: RunRow, message: String) -> RunRow {
+    RunRow { status: Status::Failed, message: Some(message), ..r }
+}
+
+fn modes_of(study: &Study, analysis: Analysis) -> Vec<Option<Mode>> {
+    if analysis == Analysis::Ride { study.modes.iter().copied().map(Some).collect() } else { vec![None] }
+}
+
+/// Every row of design point `i`, failed with `message`.
+fn failed_point(study: &Study, params: &[Parameter], i: usize, message: &str) -> (Vec<RunRow>, Vec<Series>) {
+    let p = Point::new(study, params, i);
+    let mut rows = Vec::new();
+    for &s in &study.suspensions {
+        for &a in &study.analyses {
+            rows.extend(modes_of(study, a).into_iter().map(|m| failed(p.row(study, s, a, m), message.to_string())));
+        }
+    }
+    (rows, Vec::new())
+}
+
 /// Every row of design point `i`, plus its handling time series when the study keeps them.
 fn run_point(study: &Study, params: &[Parameter], i: usize, grid: Option<&RideGrid>) -> (Vec<RunRow>, Vec<Series>) {
-    let (axis, assignments) = study.design.point(i);
-    let role = study.design.role(i);
-    let setup = study.point_setup(i);
-    let fallback = study.setup();
-    let used = setup.as_ref().unwrap_or(&fallback);
-    // Assigned parameters are recorded as designed, not read back: ΔA_f and λ_Af are derived
-    // from the two areas, and the round trip would perturb them in the last bit (enough for a
-    // Morris step to seem to move two factors).
-    let values: Arc<[Option<f64>]> = params
-        .iter()
-        .map(|p| assignments.iter().find(|(n, _)| *n == p.name()).map(|a| a.1).or_else(|| p.get(used)))
-        .collect();
-    let run = i as u64;
+    let p = Point::new(study, params, i);
     let mut rows = Vec::new();
     let mut series = Vec::new();
-    let row = |suspension, analysis, mode| RunRow {
-        run,
-        suspension,
-        analysis,
-        mode,
-        axis,
-        role: role.clone(),
-        values: values.clone(),
-        manoeuvre_kind: used.manoeuvre.kind(),
-        integrator: study.integrator,
-        ride_settings: study.ride,
-        handling: None,
-        ride: None,
-        rhs_evals: None,
-        status: Status::Ok,
-        message: None,
-    };
-    let failed = |r: RunRow, message: String| RunRow { status: Status::Failed, message: Some(message), ..r };
-    let modes_of = |analysis| -> Vec<Option<Mode>> {
-        if analysis == Analysis::Ride { study.modes.iter().copied().map(Some).collect() } else { vec![None] }
-    };
     for &s in &study.suspensions {
-        let model =
-            setup.as_ref().map_err(|e| e.to_string()).and_then(|p| Model::new(&p.params, s).map_err(|e| e.to_string()));
+        let model = p
+            .setup
+            .clone()
+            .and_then(|setup| Model::new(&setup.params, s).map(|m| (setup, m)).map_err(|e| e.to_string()));
         for &analysis in &study.analyses {
             match (analysis, &model) {
                 (_, Err(e)) => {
-                    for mode in modes_of(analysis) {
-                        rows.push(failed(row(s, analysis, mode), e.clone()));
+                    for mode in modes_of(study, analysis) {
+                        rows.push(failed(p.row(study, s, analysis, mode), e.clone()));
                     }
                 }
-                (Analysis::Handling, Ok(model)) => {
+                (Analysis::Handling, Ok((setup, model))) => {
                     let mut samples = Vec::new();
-                    let r = run_handling(model, &used.manoeuvre, study.integrator, None, |x| {
+                    let r = run_handling(model, &setup.manoeuvre, study.integrator, None, |x| {
                         if study.timeseries {
                             samples.push(*x);
                         }
                     });
-                    let base = RunRow { rhs_evals: Some(r.stats.rhs_evals), ..row(s, analysis, None) };
+                    let base = RunRow { rhs_evals: Some(r.stats.rhs_evals), ..p.row(study, s, analysis, None) };
                     let out = match (&r.status, r.metrics) {
                         (RunStatus::Failed(m), _) => failed(base, m.clone()),
                         (_, None) => failed(base, "the run produced no metrics".to_string()),
@@ -423,31 +876,63 @@ fn run_point(study: &Study, params: &[Parameter], i: usize, grid: Option<&RideGr
                     };
                     rows.push(out);
                     if study.timeseries {
-                        series.push((run, s, samples));
+                        series.push((p.run, s, samples));
                     }
                 }
-                (Analysis::Ride, Ok(model)) => {
+                (Analysis::Ride, Ok((setup, model))) => {
                     let own_grid;
-                    let grid = match grid.filter(|g| g.speed_m_s == used.params.speed_m_s()) {
+                    let grid = match grid.filter(|g| g.speed_m_s == setup.params.speed_m_s()) {
                         Some(g) => Ok(g),
                         None => {
-                            own_grid = RideGrid::new(&study.ride, used.params.speed_m_s());
+                            own_grid = RideGrid::new(&study.ride, setup.params.speed_m_s());
                             own_grid.as_ref().map_err(|e| e.to_string())
                         }
                     };
                     match grid
                         .and_then(|g| Ride::new(model).map(|r| r.sigma(g, &study.modes)).map_err(|e| e.to_string()))
                     {
-                        Ok(sigmas) => rows.extend(
-                            sigmas.into_iter().map(|sg| RunRow { ride: Some(sg), ..row(s, analysis, Some(sg.mode)) }),
+                        Ok(sigmas) => rows.extend(sigmas.into_iter().map(|sg| {
+                            let row = p.row(study, s, analysis, Some(sg.mode));
+                            let values =
+                                [sg.x_m_s2, sg.y_m_s2, sg.z_m_s2, sg.roll_rad_s2, sg.pitch_rad_s2, sg.total_m_s2];
+                            if values.iter().all(|v| v.is_finite()) {
+                                RunRow { ride: Some(sg), ..row }
+                            } else {
+                                failed(
+                                    row,
+                                    "a weighted rms is not finite (the parameters leave the model's numerical range)"
+                                        .into(),
+                                )
+                            }
+                        })),
+                        Err(msg) => rows.extend(
+                            study.modes.iter().map(|&m| failed(p.row(study, s, analysis, Some(m)), msg.clone())),
                         ),
-                        Err(msg) => {
-                            rows.extend(study.modes.iter().map(|&m| failed(row(s, analysis, Some(m)), msg.clone())))
-                        }
                     }
                 }
             }
         }
     }
     (rows, series)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Guards that a panic inside one design point becomes that point's failed rows, with a
+    /// reason, instead of ending the study.
+    #[test]
+    fn a_panicking_point_becomes_failed_rows() {
+        let text = "name = \"p\"\nanalyses = [\"handling\", \"ride\"]\nsuspensions = [\"S-II\"]\n[design]\nkind = \"baseline\"\n";
+        let study = Study::parse(Path::new("p.toml"), text).unwrap();
+        let params: Vec<Parameter> = schema::parameter_columns().collect();
+        let (rows, series) = guarded(&study, &params, 0, || panic!("boom"));
+        assert_eq!(rows.len(), 1 + 3);
+        assert!(series.is_empty());
+        for r in &rows {
+            assert_eq!(r.status, Status::Failed);
+            assert!(r.message.as_deref().unwrap().starts_with("internal error in dhis (boom)"));
+        }
+    }
 }

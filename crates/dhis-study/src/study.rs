@@ -312,6 +312,9 @@ pub struct StudySource {
 /// Most handling time series a study may keep (they are held in memory).
 const MAX_TIMESERIES_POINTS: usize = 100;
 
+/// Most samples (points × suspensions × samples per run) a study may keep.
+const MAX_TIMESERIES_SAMPLES: f64 = 2.0e6;
+
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawStudy {
@@ -448,6 +451,12 @@ impl Study {
         Setup { params: self.params.clone(), manoeuvre: self.manoeuvre.clone() }
     }
 
+    /// Whether failed runs are expected: `[sensitivity] failed = "drop"` estimates from the rest.
+    /// Otherwise a failed run makes `dhis run` exit with its own status (3).
+    pub fn failures_allowed(&self) -> bool {
+        self.sensitivity.failed == FailedRuns::Drop
+    }
+
     /// The study as canonical JSON: every setting with its defaults filled in, in a fixed key
     /// order, without the path or the comments of the file it came from.
     pub fn canonical_json(&self) -> String {
@@ -516,24 +525,26 @@ impl Study {
             p.set(&mut base, *value.get_ref()).map_err(|e| src.at(value, e))?;
         }
         base.validate().map_err(|e| src.error(src.section("baseline"), format!("baseline: {e}")))?;
-        let integrator = match raw.integrator {
-            Some(i) => {
-                i.validate().map_err(|e| src.error(src.section("integrator"), e))?;
-                i
-            }
-            None => Integrator::DEFAULT,
-        };
+        let integrator = raw.integrator.unwrap_or(Integrator::DEFAULT);
+        integrator
+            .check_grid(base.manoeuvre.sample_interval_s, base.manoeuvre.duration_s)
+            .map_err(|e| src.error(src.section("integrator"), e))?;
         let ride = ride_settings(&src, &raw.road)?;
         let design = design(&src, &raw.design, &base)?;
         let sensitivity = sensitivity_settings(&src, raw.sensitivity.as_ref())?;
-        if raw.timeseries && design.len() > MAX_TIMESERIES_POINTS {
-            return Err(src.error(
-                src.section("design"),
-                format!(
-                    "timeseries = true keeps every run's samples: at most {MAX_TIMESERIES_POINTS} design points, this design has {}",
-                    design.len()
-                ),
-            ));
+        if raw.timeseries {
+            let points = design.len();
+            let samples = (base.manoeuvre.duration_s / base.manoeuvre.sample_interval_s).floor() + 1.0;
+            let kept = points as f64 * suspensions.len() as f64 * samples;
+            if points > MAX_TIMESERIES_POINTS || kept > MAX_TIMESERIES_SAMPLES {
+                return Err(src.error(
+                    src.section("timeseries"),
+                    format!(
+                        "timeseries = true keeps every run's samples in memory: at most {MAX_TIMESERIES_POINTS} design points \
+                         and {MAX_TIMESERIES_SAMPLES:.0} samples in all; this study has {points} points and {kept:.0} samples"
+                    ),
+                ));
+            }
         }
         Ok(Study {
             name: raw.name,
@@ -605,15 +616,49 @@ fn ride_settings(src: &Source<'_>, r: &RawRoad) -> Result<RideSettings, StudyErr
     Ok(s)
 }
 
+/// Most design points a study may hold: designs are built in memory before the first run.
+pub const MAX_DESIGN_POINTS: usize = 10_000_000;
+
+/// "`what` gives `count` design points, more than the limit", with how to proceed.
+fn too_many(what: &str, count: Option<usize>) -> String {
+    let count = count.map_or_else(|| "more than 2^64".to_string(), |c| c.to_string());
+    format!(
+        "{what} gives {count} design points, more than the {MAX_DESIGN_POINTS} one study may hold; \
+         split it into several studies (`dhis run --shard K/N` spreads each over processes or machines)"
+    )
+}
+
+/// Checks `from` < `to`, both finite, for an axis or a factor alike.
+fn check_span(src: &Source<'_>, at: &Spanned<String>, what: &str, from: f64, to: f64) -> Result<(), StudyError> {
+    if !(from.is_finite() && to.is_finite()) {
+        return Err(src.at(
+            at,
+            format!(
+                "{what}: from = {}, to = {}: both must be finite numbers",
+                dhis_model::params::show(from),
+                dhis_model::params::show(to)
+            ),
+        ));
+    }
+    if from >= to {
+        return Err(src.at(at, format!("{what}: from = {from} must be below to = {to} (swap them)")));
+    }
+    Ok(())
+}
+
 fn axis(src: &Source<'_>, raw: &RawAxis, default_points: Option<usize>, base: &Setup) -> Result<Axis, StudyError> {
     let a = &raw.name;
     let name = param_name(src, &raw.name)?;
     let values = match (&raw.values, raw.from, raw.to) {
         (Some(v), None, None) if raw.points.is_none() => v.clone(),
         (None, Some(from), Some(to)) => {
+            check_span(src, a, &format!("axis `{name}`"), from, to)?;
             let n = raw.points.or(default_points).ok_or_else(|| src.at(a, "axis needs `points` (at least 2)"))?;
             if n < 2 {
-                return Err(src.at(a, format!("points = {n} is outside its valid range [2, inf)")));
+                return Err(src.at(a, format!("points = {n} is outside its valid range [2, {MAX_DESIGN_POINTS}]")));
+            }
+            if n > MAX_DESIGN_POINTS {
+                return Err(src.at(a, too_many(&format!("axis `{name}` with points = {n}"), Some(n))));
             }
             match raw.spacing {
                 Spacing::Linear => (0..n).map(|i| from + (to - from) * i as f64 / (n - 1) as f64).collect(),
@@ -633,7 +678,7 @@ fn axis(src: &Source<'_>, raw: &RawAxis, default_points: Option<usize>, base: &S
     for &v in &values {
         let mut p = base.clone();
         p.set(name, v).map_err(|e| src.at(a, e))?;
-        p.validate().map_err(|e| src.at(a, format!("{name} = {v}: {e}")))?;
+        p.validate().map_err(|e| src.at(a, format!("{name} = {}: {e}", dhis_model::params::show(v))))?;
     }
     Ok(Axis { name, values })
 }
@@ -705,9 +750,16 @@ fn design(src: &Source<'_>, d: &RawDesign, base: &Setup) -> Result<Design, Study
                     return Err(src.at(r, format!("unknown ranges `{}`; valid: table3", r.get_ref())));
                 }
                 let n = n.ok_or_else(|| src.at(r, "ranges = \"table3\" needs `points` (at least 2)"))?;
+                if n > MAX_DESIGN_POINTS / TABLE3.len() {
+                    return Err(
+                        src.at(r, too_many(&format!("ranges = \"table3\" with points = {n}"), n.checked_mul(4)))
+                    );
+                }
                 for dhis_model::params::Table3Entry { name, from, to } in TABLE3 {
                     if n < 2 {
-                        return Err(src.at(r, format!("points = {n} is outside its valid range [2, inf)")));
+                        return Err(
+                            src.at(r, format!("points = {n} is outside its valid range [2, {MAX_DESIGN_POINTS}]"))
+                        );
                     }
                     all.push(Axis {
                         name,
@@ -728,10 +780,28 @@ fn design(src: &Source<'_>, d: &RawDesign, base: &Setup) -> Result<Design, Study
                     src.error(whole, "an oat design needs `ranges = \"table3\"` or at least one [[design.axis]]")
                 );
             }
+            let total = all.iter().try_fold(0usize, |acc, a| acc.checked_add(a.values.len()));
+            if total.is_none_or(|t| t > MAX_DESIGN_POINTS) {
+                return Err(src.error(whole, too_many("the oat design", total)));
+            }
             Ok(Design::Oat { axes: all })
         }
         "grid" => {
             let axis = &d.axis;
+            // The product is bounded before any axis is expanded.
+            let sizes: Vec<Option<usize>> = axis
+                .iter()
+                .map(|a| match (&a.values, a.points) {
+                    (Some(v), _) => Some(v.len()),
+                    (None, p) => p,
+                })
+                .collect();
+            if sizes.iter().all(Option::is_some) {
+                let product = sizes.iter().flatten().try_fold(1usize, |acc, &n| acc.checked_mul(n));
+                if product.is_none_or(|p| p > MAX_DESIGN_POINTS) {
+                    return Err(src.error(whole, too_many("the grid", product)));
+                }
+            }
             let all = axes(src, axis, None, base)?;
             if all.is_empty() {
                 return Err(src.error(whole, "a grid design needs at least one [[design.axis]]"));
@@ -748,14 +818,42 @@ fn design(src: &Source<'_>, d: &RawDesign, base: &Setup) -> Result<Design, Study
                 }
                 names.push(n);
             }
+            if rows.len() > MAX_DESIGN_POINTS {
+                return Err(src.error(whole, too_many("`rows`", Some(rows.len()))));
+            }
             let mut table: Vec<(Vec<f64>, StudyErrorAt)> =
                 rows.iter().map(|r| (r.get_ref().clone(), StudyErrorAt::Toml(r.span().start))).collect();
             if let Some(c) = csv {
                 let csv_path = src.file.parent().unwrap_or(Path::new(".")).join(c.get_ref());
-                table.extend(read_csv(&csv_path, &names).map_err(|e| match e {
+                let (header, csv_rows) = read_csv(&csv_path, MAX_DESIGN_POINTS - table.len()).map_err(|e| match e {
                     CsvError::Read(msg) => src.at(c, msg),
                     CsvError::At(err) => err,
-                })?);
+                })?;
+                // Without `columns`, the CSV header names them; with it, the two must agree.
+                let header_at = StudyError { file: csv_path.clone(), line: 1, column: 1, message: String::new() };
+                let mut from_header = Vec::with_capacity(header.len());
+                for h in &header {
+                    let p =
+                        registry::find(h).map_err(|e| StudyError { message: e.to_string(), ..header_at.clone() })?;
+                    if from_header.contains(&p.name()) {
+                        return Err(StudyError { message: format!("column `{h}` appears twice"), ..header_at });
+                    }
+                    from_header.push(p.name());
+                }
+                if names.is_empty() {
+                    names = from_header;
+                } else if names != from_header {
+                    return Err(StudyError {
+                        message: format!("header {header:?} must equal the design's columns {names:?}"),
+                        ..header_at
+                    });
+                }
+                table.extend(csv_rows);
+            }
+            if names.is_empty() {
+                return Err(
+                    src.error(whole, "a points design needs `columns = [...]` (or a `csv` whose header names them)")
+                );
             }
             if table.is_empty() {
                 return Err(src.error(whole, "a points design needs `rows = [[...]]` or `csv = \"file.csv\"`"));
@@ -781,9 +879,6 @@ fn design(src: &Source<'_>, d: &RawDesign, base: &Setup) -> Result<Design, Study
     }
 }
 
-/// Largest sampled design: the runner keeps the design in memory (a few doubles per run).
-const MAX_SAMPLED_RUNS: usize = 10_000_000;
-
 /// The factors of a sampled design: `ranges = "table3"` and/or `[[design.factor]]`, each range
 /// valid for the baseline at both ends.
 fn factors(src: &Source<'_>, d: &RawDesign, base: &Setup) -> Result<Vec<Factor>, StudyError> {
@@ -800,9 +895,7 @@ fn factors(src: &Source<'_>, d: &RawDesign, base: &Setup) -> Result<Vec<Factor>,
         if out.iter().any(|o| o.name == name) {
             return Err(src.at(&f.name, format!("factor `{name}` appears twice")));
         }
-        if !(f.from.is_finite() && f.to.is_finite() && f.from < f.to) {
-            return Err(src.at(&f.name, format!("factor `{name}`: from = {} must be below to = {}", f.from, f.to)));
-        }
+        check_span(src, &f.name, &format!("factor `{name}`"), f.from, f.to)?;
         for v in [f.from, f.to] {
             let mut p = base.clone();
             p.set(name, v).map_err(|e| src.at(&f.name, e))?;
@@ -821,35 +914,46 @@ fn sampled(src: &Source<'_>, d: &RawDesign, kind: &str, base: &Setup) -> Result<
     let factors = factors(src, d, base)?;
     let k = factors.len();
     let gsa = |e: dhis_gsa::GsaError| src.error(whole, e);
-    let need = |key: &Option<Spanned<usize>>, name: &str, min: usize| -> Result<usize, StudyError> {
-        let v = key.as_ref().ok_or_else(|| src.error(whole, format!("a {kind} design needs `{name}`")))?;
-        if *v.get_ref() < min {
-            return Err(src.at(v, format!("{name} = {} is outside its valid range [{min}, inf)", v.get_ref())));
-        }
-        Ok(*v.get_ref())
-    };
+    let need =
+        |key: &'_ Option<Spanned<usize>>, name: &str, min: usize| -> Result<(usize, Spanned<usize>), StudyError> {
+            let v = key.as_ref().ok_or_else(|| src.error(whole, format!("a {kind} design needs `{name}`")))?;
+            if *v.get_ref() < min {
+                return Err(src.at(
+                    v,
+                    format!("{name} = {} is outside its valid range [{min}, {MAX_DESIGN_POINTS}]", v.get_ref()),
+                ));
+            }
+            Ok((*v.get_ref(), v.clone()))
+        };
     let design = match kind {
         "lhs" => {
-            let n = need(&d.n, "n", 1)?;
+            let (n, at) = need(&d.n, "n", 1)?;
+            if n > MAX_DESIGN_POINTS {
+                return Err(src.at(&at, too_many(&format!("n = {n}"), Some(n))));
+            }
             let seed = d.seed.unwrap_or(0);
             let unit = dhis_gsa::lhs(n, k, seed).map_err(gsa)?;
             Design::Lhs { factors, n, seed, unit }
         }
         "sobol" => {
-            let n = need(&d.n, "n", 2)?;
+            let (n, at) = need(&d.n, "n", 2)?;
             let second_order = d.second_order.unwrap_or(false);
-            if n.saturating_mul(dhis_gsa::rows_per_base(k, second_order)) > MAX_SAMPLED_RUNS {
-                let at = d.n.as_ref().expect("checked");
-                return Err(src.at(at, format!("n = {n} gives more than {MAX_SAMPLED_RUNS} runs")));
+            let runs = n.checked_mul(dhis_gsa::rows_per_base(k, second_order));
+            if runs.is_none_or(|r| r > MAX_DESIGN_POINTS) {
+                return Err(src.at(&at, too_many(&format!("n = {n}"), runs)));
             }
             let saltelli = dhis_gsa::saltelli(n, k, second_order).map_err(gsa)?;
             Design::Sobol { factors, n, second_order, saltelli }
         }
         _ => {
-            let r = need(&d.trajectories, "trajectories", 2)?;
+            let (r, at) = need(&d.trajectories, "trajectories", 2)?;
+            let runs = r.checked_mul(k + 1);
+            if runs.is_none_or(|n| n > MAX_DESIGN_POINTS) {
+                return Err(src.at(&at, too_many(&format!("trajectories = {r}"), runs)));
+            }
             let levels = match &d.levels {
-                Some(l) if *l.get_ref() < 2 || l.get_ref() % 2 == 1 => {
-                    return Err(src.at(l, format!("levels = {} must be even and at least 2", l.get_ref())));
+                Some(l) if *l.get_ref() < 2 || l.get_ref() % 2 == 1 || *l.get_ref() > 1000 => {
+                    return Err(src.at(l, format!("levels = {} must be even and in [2, 1000]", l.get_ref())));
                 }
                 Some(l) => *l.get_ref(),
                 None => 4,
@@ -859,9 +963,6 @@ fn sampled(src: &Source<'_>, d: &RawDesign, kind: &str, base: &Setup) -> Result<
             Design::Morris { factors, trajectories: r, levels, seed, morris }
         }
     };
-    if design.len() > MAX_SAMPLED_RUNS {
-        return Err(src.error(whole, format!("the design has {} runs, more than {MAX_SAMPLED_RUNS}", design.len())));
-    }
     Ok(design)
 }
 
@@ -904,29 +1005,62 @@ enum CsvError {
     At(StudyError),
 }
 
-fn read_csv(path: &Path, names: &[&'static str]) -> Result<Vec<(Vec<f64>, StudyErrorAt)>, CsvError> {
-    let text = std::fs::read_to_string(path).map_err(|e| CsvError::Read(format!("{}: {e}", path.display())))?;
+/// The 1-based character column where field `field` of line `line` of the CSV at `path`
+/// starts (read again on this error path only).
+fn csv_column(path: &Path, line: usize, field: usize) -> usize {
+    let Ok(text) = std::fs::read_to_string(path) else { return 1 };
+    let Some(l) = text.lines().nth(line.saturating_sub(1)) else { return 1 };
+    let start: usize = l.split(',').take(field).map(|c| c.chars().count() + 1).sum();
+    let lead = l.split(',').nth(field).map_or(0, |c| c.chars().take_while(|ch| ch.is_whitespace()).count());
+    start + lead + 1
+}
+
+/// The header and rows of a points CSV (header = parameter names), at most `limit` rows.
+/// Rows of a points design with where each came from.
+type LocatedRows = Vec<(Vec<f64>, StudyErrorAt)>;
+
+fn read_csv(path: &Path, limit: usize) -> Result<(Vec<String>, LocatedRows), CsvError> {
     let at =
         |line: usize, column: usize, message: String| StudyError { file: path.to_path_buf(), line, column, message };
-    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
-    let (_, header) = lines.next().ok_or_else(|| CsvError::At(at(1, 1, "empty CSV".into())))?;
-    let header: Vec<&str> = header.split(',').map(str::trim).collect();
-    if header != names {
-        return Err(CsvError::At(at(1, 1, format!("header {header:?} must equal the design's columns {names:?}"))));
+    let mut reader = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .comment(Some(b'#'))
+        .from_path(path)
+        .map_err(|e| CsvError::Read(format!("{}: {e}", path.display())))?;
+    let header: Vec<String> = reader
+        .headers()
+        .map_err(|e| CsvError::At(at(1, 1, format!("unreadable header: {e}"))))?
+        .iter()
+        .map(str::to_string)
+        .collect();
+    if header.is_empty() || header.iter().all(String::is_empty) {
+        return Err(CsvError::At(at(1, 1, "empty CSV: the first line names the columns".into())));
     }
     let mut out = Vec::new();
-    for (i, line) in lines {
-        let mut row = Vec::with_capacity(names.len());
-        let mut column = 1;
-        for cell in line.split(',') {
-            let v: f64 = cell
-                .trim()
-                .parse()
-                .map_err(|_| CsvError::At(at(i + 1, column, format!("`{}` is not a number", cell.trim()))))?;
-            row.push(v);
-            column += cell.chars().count() + 1;
+    for record in reader.records() {
+        let record = record.map_err(|e| {
+            let line = e.position().map_or(0, |p| p.line() as usize);
+            CsvError::At(at(line, 1, e.to_string()))
+        })?;
+        let line = record.position().map_or(0, |p| p.line() as usize);
+        if out.len() >= limit {
+            return Err(CsvError::At(at(line, 1, too_many("the CSV", Some(out.len() + 1)))));
         }
-        out.push((row, StudyErrorAt::Csv(at(i + 1, 1, String::new()))));
+        if record.len() != header.len() {
+            return Err(CsvError::At(at(
+                line,
+                1,
+                format!("row has {} values for {} columns", record.len(), header.len()),
+            )));
+        }
+        let mut row = Vec::with_capacity(record.len());
+        for (k, cell) in record.iter().enumerate() {
+            let v: f64 = cell
+                .parse()
+                .map_err(|_| CsvError::At(at(line, csv_column(path, line, k), format!("`{cell}` is not a number"))))?;
+            row.push(v);
+        }
+        out.push((row, StudyErrorAt::Csv(at(line, 1, String::new()))));
     }
-    Ok(out)
+    Ok((header, out))
 }
