@@ -1,6 +1,5 @@
 //! Command-line arguments and their validation into typed configurations.
 
-use std::fs;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, anyhow, bail};
@@ -12,7 +11,7 @@ use dhis_ride::{AxisFactors, Band, Mode, RideSettings, RoadClass, RoadProfile, W
 /// Parameter sweeps and sensitivity studies of passenger cars with hydraulically
 /// interconnected suspensions (HIS) and the dual-accumulator variant (DHIS).
 #[derive(Parser)]
-#[command(name = "dhis", version = version_text(), propagate_version = true)]
+#[command(name = "dhis", version = version_text(), propagate_version = true, after_help = EXIT_STATUS)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
@@ -73,6 +72,14 @@ pub enum Command {
     /// metadata keys (the text of docs/results-schema.md, or JSON).
     Schema(SchemaArgs),
 }
+
+/// The exit-status policy, the same for every subcommand.
+const EXIT_STATUS: &str = "Exit status (every subcommand):
+  0        done; every run ok, or its failures are ones the study allows
+  3        done and every row written, but some runs failed (see their message)
+  1        an error while working; check-claims: a claim does not hold
+  2        bad input: nothing run, nothing overwritten
+  130/143  stopped by SIGINT/SIGTERM; finished chunks are kept for --resume";
 
 /// The version line: the release and, when built from a git checkout, the commit.
 fn version_text() -> &'static str {
@@ -179,19 +186,39 @@ pub struct RunArgs {
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Worker threads. Default: all cores. Results do not depend on it.
-    #[arg(long, value_name = "N")]
-    pub threads: Option<usize>,
-    /// Keep the finished parts of an interrupted run and compute only the rest.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
+    pub threads: Option<u16>,
+    /// Keep the finished parts of an interrupted run and compute only the rest; on a finished
+    /// folder of the same study, say so and do nothing.
     #[arg(long)]
     pub resume: bool,
-    /// Compute only shard K of N (1-based) and leave part files for `dhis merge`. Also taken
-    /// from SLURM_ARRAY_TASK_ID (minus SLURM_ARRAY_TASK_MIN, plus 1) and
-    /// SLURM_ARRAY_TASK_COUNT when set.
-    #[arg(long, value_name = "K/N")]
-    pub shard: Option<String>,
+    /// Replace another study's results or parts in the output folder (refused otherwise).
+    #[arg(long)]
+    pub overwrite: bool,
+    /// Compute only shard K of N (1-based) and leave part files for `dhis merge`; `slurm` takes
+    /// K and N from the job array's SLURM_ARRAY_TASK_* variables. Without it a run never shards,
+    /// whatever its environment.
+    #[arg(long, value_name = "K/N|slurm", value_parser = parse_shard_arg)]
+    pub shard: Option<ShardArg>,
     /// No progress output.
     #[arg(long)]
     pub quiet: bool,
+}
+
+/// `--shard`: explicit, or from the Slurm job array.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ShardArg {
+    /// Shard K of N.
+    Fixed(usize, usize),
+    /// From SLURM_ARRAY_TASK_ID, _MIN, _MAX, _STEP and _COUNT.
+    Slurm,
+}
+
+fn parse_shard_arg(s: &str) -> Result<ShardArg, String> {
+    if s == "slurm" {
+        return Ok(ShardArg::Slurm);
+    }
+    parse_shard(s).map(|(k, n)| ShardArg::Fixed(k, n)).map_err(|e| e.to_string())
 }
 
 #[derive(Args)]
@@ -200,8 +227,11 @@ pub struct ReproduceArgs {
     #[arg(long, value_name = "DIR", default_value = "results")]
     pub out: PathBuf,
     /// Worker threads. Default: all cores.
-    #[arg(long, value_name = "N")]
-    pub threads: Option<usize>,
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
+    pub threads: Option<u16>,
+    /// Replace the results of other studies in the figure folders (refused otherwise).
+    #[arg(long)]
+    pub overwrite: bool,
     /// No progress output.
     #[arg(long)]
     pub quiet: bool,
@@ -215,6 +245,37 @@ pub struct MergeArgs {
     /// Where to write the merged files. Default: the first folder.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Replace another study's results in the output folder (refused otherwise).
+    #[arg(long)]
+    pub overwrite: bool,
+}
+
+/// A validated `dhis merge`.
+pub struct MergeConfig {
+    pub dirs: Vec<PathBuf>,
+    pub out: PathBuf,
+    pub overwrite: bool,
+}
+
+pub fn merge_config(a: MergeArgs) -> Result<MergeConfig> {
+    for d in &a.dirs {
+        if !d.join("parts").join("manifest.json").is_file() {
+            bail!(
+                "{}: no parts/manifest.json; `dhis run STUDY --shard K/N --out {}` writes the parts that `dhis merge` joins",
+                d.display(),
+                d.display()
+            );
+        }
+    }
+    let out = a.out.unwrap_or_else(|| a.dirs[0].clone());
+    Ok(MergeConfig { dirs: a.dirs, out, overwrite: a.overwrite })
+}
+
+pub fn analyze_config(a: AnalyzeArgs) -> Result<PathBuf> {
+    if !a.dir.join("runs.parquet").is_file() {
+        bail!("{}: no runs.parquet; `dhis run` or `dhis merge` writes it", a.dir.display());
+    }
+    Ok(a.dir)
 }
 
 /// A validated `dhis run`.
@@ -223,6 +284,7 @@ pub struct RunConfig {
     pub out: PathBuf,
     pub threads: Option<usize>,
     pub resume: bool,
+    pub overwrite: bool,
     pub shard: Option<(usize, usize)>,
     pub quiet: bool,
     /// Test hook `DHIS_TEST_STOP_AFTER_CHUNKS`: stop as if interrupted after K chunks.
@@ -230,7 +292,7 @@ pub struct RunConfig {
 }
 
 fn parse_shard(s: &str) -> Result<(usize, usize)> {
-    let bad = || anyhow!("--shard {s}: expected K/N with 1 <= K <= N");
+    let bad = || anyhow!("--shard {s}: expected K/N with 1 <= K <= N, or `slurm`");
     let (k, n) = s.split_once('/').ok_or_else(bad)?;
     let (k, n): (usize, usize) = (k.trim().parse().map_err(|_| bad())?, n.trim().parse().map_err(|_| bad())?);
     if k == 0 || k > n {
@@ -239,40 +301,83 @@ fn parse_shard(s: &str) -> Result<(usize, usize)> {
     Ok((k, n))
 }
 
-fn slurm_shard() -> Result<Option<(usize, usize)>> {
-    let (Ok(id), Ok(count)) = (std::env::var("SLURM_ARRAY_TASK_ID"), std::env::var("SLURM_ARRAY_TASK_COUNT")) else {
-        return Ok(None);
-    };
-    let min = std::env::var("SLURM_ARRAY_TASK_MIN").unwrap_or_else(|_| "0".into());
-    let num = |name: &str, v: &str| v.parse::<usize>().map_err(|_| anyhow!("{name}={v} is not a whole number"));
-    let (id, count, min) =
-        (num("SLURM_ARRAY_TASK_ID", &id)?, num("SLURM_ARRAY_TASK_COUNT", &count)?, num("SLURM_ARRAY_TASK_MIN", &min)?);
-    parse_shard(&format!("{}/{count}", id.saturating_sub(min) + 1)).map(Some)
+/// The values of Slurm's array variables that `--shard slurm` reads.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SlurmArray {
+    pub id: usize,
+    pub min: usize,
+    pub max: usize,
+    pub step: usize,
+    pub count: usize,
 }
 
-fn check_threads(t: Option<usize>) -> Result<Option<usize>> {
-    match t {
-        Some(0) => bail!("--threads 0: outside its valid range [1, inf)"),
-        other => Ok(other),
+impl SlurmArray {
+    /// Reads SLURM_ARRAY_TASK_ID, _MIN, _MAX, _STEP and _COUNT; every one must be set.
+    pub fn from_env() -> Result<Self> {
+        let var = |name: &str| -> Result<usize> {
+            let v = std::env::var(name).map_err(|_| {
+                anyhow!("--shard slurm: {name} is not set; run it inside a job array (sbatch --array=...)")
+            })?;
+            v.trim().parse().map_err(|_| anyhow!("--shard slurm: {name}={v} is not a whole number"))
+        };
+        Ok(Self {
+            id: var("SLURM_ARRAY_TASK_ID")?,
+            min: var("SLURM_ARRAY_TASK_MIN")?,
+            max: var("SLURM_ARRAY_TASK_MAX")?,
+            step: var("SLURM_ARRAY_TASK_STEP")?,
+            count: var("SLURM_ARRAY_TASK_COUNT")?,
+        })
+    }
+
+    /// Shard K of N of this task: the array's tasks MIN, MIN + STEP, …, MAX are shards 1 … N.
+    /// Arrays that are not such a progression (lists like 1,3,8) are refused.
+    pub fn shard(&self) -> Result<(usize, usize)> {
+        let s = self;
+        let fail = |why: &str| {
+            anyhow!(
+                "--shard slurm: SLURM_ARRAY_TASK_ID={} MIN={} MAX={} STEP={} COUNT={}: {why}; use a range array \
+                 (--array=A-B or A-B:S) or --shard K/N",
+                s.id,
+                s.min,
+                s.max,
+                s.step,
+                s.count
+            )
+        };
+        if s.step == 0 || s.count == 0 {
+            return Err(fail("STEP and COUNT must be positive"));
+        }
+        if s.max < s.min || !(s.max - s.min).is_multiple_of(s.step) || (s.max - s.min) / s.step + 1 != s.count {
+            return Err(fail("the tasks are not MIN, MIN+STEP, ..., MAX (a list array?)"));
+        }
+        if s.id < s.min || s.id > s.max || !(s.id - s.min).is_multiple_of(s.step) {
+            return Err(fail("the task id is not one of the array's"));
+        }
+        Ok(((s.id - s.min) / s.step + 1, s.count))
     }
 }
 
 pub fn run_config(a: RunArgs) -> Result<RunConfig> {
     let study = dhis_study::Study::load(&a.study)?;
-    let shard = match &a.shard {
-        Some(s) => Some(parse_shard(s)?),
-        None => slurm_shard()?,
+    let shard = match a.shard {
+        Some(ShardArg::Fixed(k, n)) => Some((k, n)),
+        Some(ShardArg::Slurm) => Some(SlurmArray::from_env()?.shard()?),
+        None => None,
     };
     let stop_after_chunks = match std::env::var("DHIS_TEST_STOP_AFTER_CHUNKS") {
         Ok(v) => Some(v.parse().map_err(|_| anyhow!("DHIS_TEST_STOP_AFTER_CHUNKS={v} is not a whole number"))?),
         Err(_) => None,
     };
+    if a.resume && a.overwrite {
+        bail!("--resume keeps what the folder holds and --overwrite discards it; give one of them");
+    }
     let out = a.out.unwrap_or_else(|| PathBuf::from("results").join(&study.name));
     Ok(RunConfig {
         study,
         out,
-        threads: check_threads(a.threads)?,
+        threads: a.threads.map(usize::from),
         resume: a.resume,
+        overwrite: a.overwrite,
         shard,
         quiet: a.quiet,
         stop_after_chunks,
@@ -284,6 +389,7 @@ pub struct ReproduceConfig {
     pub studies: Vec<dhis_study::Study>,
     pub out: PathBuf,
     pub threads: Option<usize>,
+    pub overwrite: bool,
     pub quiet: bool,
 }
 
@@ -292,7 +398,13 @@ pub fn reproduce_config(a: ReproduceArgs) -> Result<ReproduceConfig> {
         .iter()
         .map(|(name, text)| dhis_study::Study::parse(Path::new(&format!("builtin:{name}.toml")), text))
         .collect::<Result<Vec<_>, _>>()?;
-    Ok(ReproduceConfig { studies, out: a.out, threads: check_threads(a.threads)?, quiet: a.quiet })
+    Ok(ReproduceConfig {
+        studies,
+        out: a.out,
+        threads: a.threads.map(usize::from),
+        overwrite: a.overwrite,
+        quiet: a.quiet,
+    })
 }
 
 #[derive(Args)]
@@ -459,25 +571,10 @@ pub fn simulate_config(a: SimulateArgs) -> Result<SimulateConfig> {
     }
     setup.validate().context("--set")?;
     let integrator = parse_integrator(&a.integrator)?;
-    check_grid(&integrator, &setup.manoeuvre)?;
+    integrator
+        .check_grid(setup.manoeuvre.sample_interval_s, setup.manoeuvre.duration_s)
+        .map_err(|e| anyhow!("--integrator {}: {e}", a.integrator))?;
     Ok(SimulateConfig { suspensions, params: setup.params, manoeuvre: setup.manoeuvre, integrator, out: a.out })
-}
-
-/// A fixed-step integrator must land on every sample: the sample interval a whole multiple of
-/// the step.
-pub fn check_grid(integrator: &Integrator, manoeuvre: &Manoeuvre) -> Result<()> {
-    if let Integrator::Rk4 { step_s } = *integrator {
-        let ratio = manoeuvre.sample_interval_s / step_s;
-        if (ratio - ratio.round()).abs() > 1e-9 * ratio.max(1.0) || ratio.round() < 1.0 {
-            bail!(
-                "--integrator rk4:{step_s}: manoeuvre.sample_interval_s = {} is not a whole multiple of the step; \
-                 choose a step that divides it (e.g. rk4:{})",
-                manoeuvre.sample_interval_s,
-                manoeuvre.sample_interval_s / ratio.ceil().max(1.0)
-            );
-        }
-    }
-    Ok(())
 }
 
 fn parse_assignment(item: &str) -> Result<(&str, f64)> {
@@ -503,22 +600,37 @@ pub fn parse_integrator(s: &str) -> Result<Integrator> {
     Ok(integrator)
 }
 
+/// Most rows a steer table may hold.
+const MAX_STEER_ROWS: usize = 1_000_000;
+
 fn read_steer_table(path: &Path) -> Result<SteerTable> {
-    let text = fs::read_to_string(path).with_context(|| format!("--steer-table {}", path.display()))?;
-    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
-    let header = lines.next().map(|(_, l)| l.replace(' ', "")).unwrap_or_default();
-    if header != "time_s,road_wheel_deg" {
-        bail!("{}:1: expected the header `time_s,road_wheel_deg`, found `{header}`", path.display());
+    let mut reader = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .flexible(true)
+        .comment(Some(b'#'))
+        .from_path(path)
+        .map_err(|e| anyhow!("--steer-table {}: {e}", path.display()))?;
+    let header: Vec<String> =
+        reader.headers().map_err(|e| anyhow!("{}:1: {e}", path.display()))?.iter().map(str::to_string).collect();
+    if header != ["time_s", "road_wheel_deg"] {
+        bail!("{}:1: expected the header `time_s,road_wheel_deg`, found `{}`", path.display(), header.join(","));
     }
     let mut table = SteerTable { time_s: Vec::new(), road_wheel_deg: Vec::new() };
-    for (i, line) in lines {
-        let mut cells = line.split(',').map(str::trim);
-        let mut cell = |what: &str| -> Result<f64> {
-            let c = cells.next().ok_or_else(|| anyhow!("{}:{}: missing {what}", path.display(), i + 1))?;
-            c.parse().map_err(|_| anyhow!("{}:{}: {what} `{c}` is not a number", path.display(), i + 1))
+    for record in reader.records() {
+        let record = record.map_err(|e| anyhow!("{}: {e}", path.display()))?;
+        let line = record.position().map_or(0, |p| p.line());
+        if record.len() != 2 {
+            bail!("{}:{line}: {} values, expected 2 (time_s,road_wheel_deg)", path.display(), record.len());
+        }
+        if table.time_s.len() >= MAX_STEER_ROWS {
+            bail!("{}:{line}: more than {MAX_STEER_ROWS} rows", path.display());
+        }
+        let cell = |k: usize, what: &str| -> Result<f64> {
+            let c = &record[k];
+            c.parse().map_err(|_| anyhow!("{}:{line}: {what} `{c}` is not a number", path.display()))
         };
-        table.time_s.push(cell("time_s")?);
-        table.road_wheel_deg.push(cell("road_wheel_deg")?);
+        table.time_s.push(cell(0, "time_s")?);
+        table.road_wheel_deg.push(cell(1, "road_wheel_deg")?);
     }
     Manoeuvre { steer: Steer::Table(table.clone()), ..Manoeuvre::default() }
         .validate()
@@ -529,7 +641,7 @@ fn read_steer_table(path: &Path) -> Result<SteerTable> {
 pub fn print_params() {
     println!("{:<40} {:>12} {:<10} {:<18} description", "name", "default", "unit", "valid");
     for p in registry::parameters() {
-        let default = p.default_value().map_or("-".to_string(), |v| v.to_string());
+        let default = p.default_value().map_or("-".to_string(), dhis_model::params::show);
         println!("{:<40} {default:>12} {:<10} {:<18} {}", p.name(), p.unit(), p.range().to_string(), p.description());
     }
 }

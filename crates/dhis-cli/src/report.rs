@@ -2,14 +2,22 @@
 
 use std::fs;
 
-use anyhow::{Context, Result};
+use anyhow::Context;
 use dhis_report::{Results, check_claims as evaluate, claims_markdown, write_report};
 
+use crate::Failure;
 use crate::args::{CheckClaimsArgs, ReportConfig};
 
-pub fn report(c: &ReportConfig) -> Result<()> {
-    let results = Results::load(&c.results)?;
-    let files = write_report(&results, &c.out, &c.formats)?;
+fn read_failure(e: dhis_report::ReportError) -> Failure {
+    match e {
+        dhis_report::ReportError::Draw { .. } | dhis_report::ReportError::Io { .. } => Failure::Run(e.into()),
+        _ => Failure::Usage(e.into()),
+    }
+}
+
+pub fn report(c: &ReportConfig) -> Result<(), Failure> {
+    let results = Results::load(&c.results).map_err(read_failure)?;
+    let files = write_report(&results, &c.out, &c.formats).map_err(read_failure)?;
     let held = files.claims.iter().filter(|c| c.holds).count();
     println!(
         "{} figures, {} and {} -> {} ({held} of {} paper claims hold)",
@@ -22,13 +30,13 @@ pub fn report(c: &ReportConfig) -> Result<()> {
     Ok(())
 }
 
-/// Prints the claims table; `Ok(false)` when any claim does not hold.
-pub fn check_claims(c: &CheckClaimsArgs) -> Result<bool> {
-    let claims = evaluate(&Results::load(&c.results)?)?;
+/// Prints the claims table; [`Failure::Verdict`] when any claim does not hold.
+pub fn check_claims(c: &CheckClaimsArgs) -> Result<(), Failure> {
+    let claims = evaluate(&Results::load(&c.results).map_err(read_failure)?).map_err(read_failure)?;
     let table = claims_markdown(&claims);
     print!("{table}");
     if let Some(out) = &c.out {
-        fs::write(out, &table).with_context(|| out.display().to_string())?;
+        fs::write(out, &table).with_context(|| out.display().to_string()).map_err(Failure::Run)?;
     }
-    Ok(claims.iter().all(|c| c.holds))
+    if claims.iter().all(|c| c.holds) { Ok(()) } else { Err(Failure::Verdict) }
 }

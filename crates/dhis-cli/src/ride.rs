@@ -1,22 +1,32 @@
 //! `dhis ride` and `dhis weighting`: frequency-domain ride comfort.
 
-use anyhow::{Context, Result};
+use anyhow::{Context, anyhow};
 use dhis_model::Model;
 use dhis_ride::{Ride, RideGrid};
 use dhis_study::schema::{self, key};
 use dhis_study::{io, psd_batch, write_parquet};
 
+use crate::Failure;
 use crate::args::{RideConfig, WeightingConfig};
 
-pub fn run(c: &RideConfig) -> Result<()> {
-    let grid = RideGrid::new(&c.settings, c.params.speed_m_s())?;
+pub fn run(c: &RideConfig) -> Result<(), Failure> {
+    let grid = RideGrid::new(&c.settings, c.params.speed_m_s()).map_err(|e| Failure::Usage(e.into()))?;
+    let mut failed = Vec::new();
     println!(
         "{:<6} {:<7} {:>10} {:>10} {:>10} {:>13} {:>14} {:>11}",
         "susp", "mode", "sx_m/s2", "sy_m/s2", "sz_m/s2", "sroll_rad/s2", "spitch_rad/s2", "saw_m/s2"
     );
     let mut curves = Vec::new();
     for &s in &c.suspensions {
-        let ride = Ride::new(&Model::new(&c.params, s)?).with_context(|| format!("{s}"))?;
+        let model = Model::new(&c.params, s).map_err(|e| Failure::Usage(e.into()))?;
+        let ride = match Ride::new(&model) {
+            Ok(r) => r,
+            Err(e) => {
+                println!("{:<6} failed: {e}", s.label());
+                failed.push(s.label());
+                continue;
+            }
+        };
         for r in ride.sigma(&grid, &c.modes) {
             println!(
                 "{:<6} {:<7} {:>10.5} {:>10.5} {:>10.5} {:>13.5} {:>14.5} {:>11.5}",
@@ -47,7 +57,9 @@ pub fn run(c: &RideConfig) -> Result<()> {
         st.factors.y,
         st.factors.z
     );
-    if let Some(path) = &c.psd {
+    if let Some(path) = &c.psd
+        && !curves.is_empty()
+    {
         let inputs = serde_json::json!({
             "name": "ride",
             "suspensions": c.suspensions.iter().map(|s| s.label()).collect::<Vec<_>>(),
@@ -64,8 +76,12 @@ pub fn run(c: &RideConfig) -> Result<()> {
                 (key::ROWS, curves.len().to_string()),
             ],
         );
-        write_parquet(path, &psd_batch(&curves, &meta)?).with_context(|| format!("writing {}", path.display()))?;
+        let batch = psd_batch(&curves, &meta).map_err(|e| Failure::Run(e.into()))?;
+        write_parquet(path, &batch).with_context(|| format!("writing {}", path.display())).map_err(Failure::Run)?;
         println!("wrote {} ({} rows)", path.display(), curves.len());
+    }
+    if !failed.is_empty() {
+        return Err(Failure::RunsFailed(anyhow!("{} failed", failed.join(", "))));
     }
     Ok(())
 }

@@ -1,20 +1,22 @@
 //! `dhis simulate`: handling runs of the paper's Figure 5.
 
-use anyhow::{Context, Result};
+use anyhow::{Context, anyhow};
 use dhis_model::{Model, RunStatus, Sample, run_handling};
 use dhis_study::schema::{self, key};
 use dhis_study::{io, timeseries_batch, write_parquet};
 
+use crate::Failure;
 use crate::args::SimulateConfig;
 
-pub fn run(c: &SimulateConfig) -> Result<()> {
+pub fn run(c: &SimulateConfig) -> Result<(), Failure> {
+    let mut failed = Vec::new();
     let mut series = Vec::new();
     println!(
         "{:<6} {:>10} {:>10} {:>10} {:>10} {:>10} {:>8} {:>11} {:>5}  status",
         "susp", "phi_a_deg", "phi_pk_deg", "Ftz1a_N", "Ftz1pk_N", "ay_pk_m/s2", "LTR_pk", "p_min_MPa", "lift"
     );
     for &s in &c.suspensions {
-        let model = Model::new(&c.params, s)?;
+        let model = Model::new(&c.params, s).map_err(|e| Failure::Usage(e.into()))?;
         let mut samples: Vec<Sample> = Vec::new();
         let run = run_handling(&model, &c.manoeuvre, c.integrator, None, |x| samples.push(*x));
         match &run.metrics {
@@ -34,12 +36,20 @@ pub fn run(c: &SimulateConfig) -> Result<()> {
             ),
             None => println!("{:<6} {:>10}  failed: {}", s.label(), "-", run.status.message()),
         }
-        series.push((0, s, samples));
+        if run.metrics.is_none() {
+            failed.push(s.label());
+        } else {
+            series.push((0, s, samples));
+        }
     }
     println!(
         "integrator: {}; samples every {} s over {} s",
         c.integrator, c.manoeuvre.sample_interval_s, c.manoeuvre.duration_s
     );
+    // A previous output is never replaced by one with no run in it.
+    if series.is_empty() {
+        return Err(Failure::RunsFailed(anyhow!("every run failed; {} is left as it was", c.out.display())));
+    }
     let rows: usize = series.iter().map(|(_, _, v)| v.len()).sum();
     // The inputs play the part of a study: recorded as canonical JSON with their hash.
     let inputs = serde_json::json!({
@@ -58,8 +68,11 @@ pub fn run(c: &SimulateConfig) -> Result<()> {
             (key::ROWS, rows.to_string()),
         ],
     );
-    let batch = timeseries_batch("simulate", &series, &meta)?;
-    write_parquet(&c.out, &batch).with_context(|| format!("writing {}", c.out.display()))?;
+    let batch = timeseries_batch("simulate", &series, &meta).map_err(|e| Failure::Run(e.into()))?;
+    write_parquet(&c.out, &batch).with_context(|| format!("writing {}", c.out.display())).map_err(Failure::Run)?;
     println!("wrote {} ({rows} rows)", c.out.display());
+    if !failed.is_empty() {
+        return Err(Failure::RunsFailed(anyhow!("{} failed (not in the time series)", failed.join(", "))));
+    }
     Ok(())
 }

@@ -1,25 +1,17 @@
 //! `dhis run`, `dhis reproduce` and `dhis merge`: studies on a thread pool with progress.
 
 use std::io::IsTerminal;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, Result, anyhow};
-use dhis_study::{Progress, RunError, RunOptions, Silent, Study, Summary, assemble, read_manifest, run_study};
+use anyhow::{Result, anyhow};
+use dhis_study::{Progress, RunError, RunOptions, Silent, Study, Summary, run_study};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::Failure;
-use crate::args::{ReproduceConfig, RunConfig};
-
-/// Set by Ctrl-C; the runner stops after the chunk in flight.
-static STOP: AtomicBool = AtomicBool::new(false);
-
-fn install_ctrl_c() {
-    // A second installation (several studies in one process) is refused; the first stays.
-    let _ = ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed));
-}
+use crate::args::{MergeConfig, ReproduceConfig, RunConfig};
+use crate::signals::{self, STOP};
 
 /// A bar with runs done, rate and ETA on a terminal.
 struct Bar(ProgressBar);
@@ -54,7 +46,13 @@ impl Progress for Lines {
             s.3 = Instant::now();
             let rate = s.0 as f64 / s.2.elapsed().as_secs_f64();
             let eta = (s.1 - s.0) as f64 / rate.max(1e-9);
-            eprintln!("{}: {}/{} design points, {rate:.0}/s, ETA {eta:.0} s", self.name, s.0, s.1);
+            eprintln!(
+                "{}: {}/{} design points, {rate:.0}/s, {:.0} s elapsed, ETA {eta:.0} s",
+                self.name,
+                s.0,
+                s.1,
+                s.2.elapsed().as_secs_f64()
+            );
         }
     }
     fn finish(&self) {}
@@ -65,12 +63,14 @@ fn progress_for(name: &str, quiet: bool) -> Box<dyn Progress> {
         Box::new(Silent)
     } else if std::io::stderr().is_terminal() {
         let bar = ProgressBar::new(0).with_style(
-            ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} design points  {rate}  ETA {eta}")
-                .expect("a valid template")
-                .with_key("rate", |s: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
-                    let _ = write!(w, "{:.0}/s", s.per_sec());
-                })
-                .progress_chars("=> "),
+            ProgressStyle::with_template(
+                "{prefix} [{bar:30}] {pos}/{len} design points  {rate}  {elapsed} elapsed, ETA {eta}",
+            )
+            .expect("a valid template")
+            .with_key("rate", |s: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
+                let _ = write!(w, "{:.0}/s", s.per_sec());
+            })
+            .progress_chars("=> "),
         );
         bar.set_prefix(name.to_string());
         Box::new(Bar(bar))
@@ -87,11 +87,20 @@ fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
     b.build().map_err(|e| anyhow!("starting the thread pool: {e}"))
 }
 
-pub fn analyze(dir: &Path) -> Result<()> {
-    if !dir.join("runs.parquet").is_file() {
-        return Err(anyhow!("{}: no runs.parquet; `dhis run` or `dhis merge` writes it", dir.display()));
-    }
-    match dhis_study::analyze(dir)? {
+pub fn analyze(dir: &Path) -> Result<(), Failure> {
+    let _lock = dhis_study::lock::lock_folder(dir, dhis_study::lock::Mode::Exclusive, "dhis analyze")
+        .map_err(|e| Failure::Usage(e.into()))?;
+    let analyzed = dhis_study::analyze(dir).map_err(|e| match &e {
+        dhis_study::AnalysisError::Estimate { source: dhis_gsa_failed, .. } if is_failed_runs(dhis_gsa_failed) => {
+            Failure::RunsFailed(e.into())
+        }
+        dhis_study::AnalysisError::Incomplete { .. } | dhis_study::AnalysisError::NoMetadata { .. } => {
+            Failure::Usage(e.into())
+        }
+        dhis_study::AnalysisError::NoSummary { .. } => Failure::Usage(e.into()),
+        _ => Failure::Run(e.into()),
+    })?;
+    match analyzed {
         dhis_study::Analyzed::Oat => println!("g(x) recomputed -> {}", dir.join("sensitivity.parquet").display()),
         dhis_study::Analyzed::Gsa(s) => println!(
             "indices of {} outputs recomputed ({} constant, skipped; {} base samples or trajectories dropped) -> {}",
@@ -104,27 +113,72 @@ pub fn analyze(dir: &Path) -> Result<()> {
     Ok(())
 }
 
-fn report(name: &str, out: &Path, s: &Summary, shard: Option<(usize, usize)>) {
+fn is_failed_runs(e: &dhis_gsa::GsaError) -> bool {
+    matches!(e, dhis_gsa::GsaError::FailedRuns { .. })
+}
+
+/// The closing line of a study: rows ok / warned / failed, chunks, wall time, where.
+fn report(name: &str, out: &Path, s: &Summary, shard: Option<(usize, usize)>, wall: Duration) {
     let rows = s.ok + s.warning + s.failed;
+    if s.already_complete {
+        println!(
+            "{name}: already complete ({rows} rows: {} ok, {} warned, {} failed); nothing to do -> {}",
+            s.ok,
+            s.warning,
+            s.failed,
+            out.display()
+        );
+        return;
+    }
     let what = match shard {
         Some((k, n)) => format!("shard {k}/{n}, {} chunks; join with `dhis merge`", s.chunks),
         None => format!("{} chunks", s.chunks),
     };
+    let damaged = if s.recomputed.is_empty() {
+        String::new()
+    } else {
+        format!(", {} damaged part(s) recomputed", s.recomputed.len())
+    };
     println!(
-        "{name}: {rows} rows: {} ok, {} warning, {} failed ({what}, {} computed now) -> {}",
+        "{name}: {rows} rows: {} ok, {} warned, {} failed in {:.1} s ({what}, {} computed now{damaged}) -> {}",
         s.ok,
         s.warning,
         s.failed,
+        wall.as_secs_f64(),
         s.computed_chunks,
         out.display()
     );
 }
 
-fn run_one(study: &Study, out: &Path, c: Option<&RunConfig>, quiet: bool) -> Result<Summary, RunError> {
+/// The exit a finished study calls for: failed runs are an exit of their own unless the study
+/// allows them (`[sensitivity] failed = "drop"`).
+fn outcome(study: &Study, s: &Summary) -> Result<(), Failure> {
+    if let Some(why) = &s.summaries_refused {
+        return Err(Failure::RunsFailed(anyhow!("{why}; runs.parquet is written, the sensitivity summaries are not")));
+    }
+    if s.failed > 0 && !study.failures_allowed() {
+        return Err(Failure::RunsFailed(anyhow!(
+            "{}: {} of {} runs failed (their rows hold the reason in `message`); exit status 3",
+            study.name,
+            s.failed,
+            s.ok + s.warning + s.failed
+        )));
+    }
+    Ok(())
+}
+
+fn run_one(
+    study: &Study,
+    out: &Path,
+    c: Option<&RunConfig>,
+    overwrite: bool,
+    quiet: bool,
+) -> Result<Summary, RunError> {
     let progress = progress_for(&study.name, quiet);
     let opts = RunOptions {
         out: out.to_path_buf(),
         resume: c.is_some_and(|c| c.resume),
+        overwrite,
         shard: c.and_then(|c| c.shard),
         stop: &STOP,
         stop_after_chunks: c.and_then(|c| c.stop_after_chunks),
@@ -132,44 +186,59 @@ fn run_one(study: &Study, out: &Path, c: Option<&RunConfig>, quiet: bool) -> Res
     run_study(study, &opts, progress.as_ref())
 }
 
-pub fn run(c: &RunConfig) -> Result<(), Failure> {
-    install_ctrl_c();
-    let pool = pool(c.threads).map_err(Failure::Run)?;
-    match pool.install(|| run_one(&c.study, &c.out, Some(c), c.quiet)) {
-        Ok(s) => {
-            report(&c.study.name, &c.out, &s, c.shard);
-            Ok(())
-        }
-        Err(e @ RunError::Interrupted { .. }) => Err(Failure::Interrupted(anyhow!("{}: {e}", c.study.name))),
-        Err(e) => Err(Failure::Run(anyhow!(e).context(format!("running {}", c.study.name)))),
+/// Sorts a run error into its exit: refusals before any work are bad input (2).
+fn failure(name: &str, e: RunError) -> Failure {
+    match e {
+        e @ RunError::Interrupted { .. } => Failure::Interrupted(anyhow!("{name}: {e}")),
+        e @ (RunError::Lock(_)
+        | RunError::OtherStudy { .. }
+        | RunError::OtherResults { .. }
+        | RunError::Unfinished { .. }
+        | RunError::Foreign { .. }
+        | RunError::Manifest { .. }
+        | RunError::Rebuild { .. }
+        | RunError::MissingChunks { .. }) => Failure::Usage(anyhow!(e)),
+        e => Failure::Run(anyhow!(e).context(format!("running {name}"))),
     }
 }
 
-pub fn reproduce(c: &ReproduceConfig) -> Result<()> {
-    install_ctrl_c();
-    let pool = pool(c.threads)?;
+pub fn run(c: &RunConfig) -> Result<(), Failure> {
+    signals::install();
+    let pool = pool(c.threads).map_err(Failure::Run)?;
     let start = Instant::now();
+    let s = pool
+        .install(|| run_one(&c.study, &c.out, Some(c), c.overwrite, c.quiet))
+        .map_err(|e| failure(&c.study.name, e))?;
+    report(&c.study.name, &c.out, &s, c.shard, start.elapsed());
+    outcome(&c.study, &s)
+}
+
+pub fn reproduce(c: &ReproduceConfig) -> Result<(), Failure> {
+    signals::install();
+    let pool = pool(c.threads).map_err(Failure::Run)?;
+    let start = Instant::now();
+    let mut failed = Vec::new();
     for study in &c.studies {
         let out = c.out.join(&study.name);
+        let t = Instant::now();
         let s =
-            pool.install(|| run_one(study, &out, None, c.quiet)).with_context(|| format!("running {}", study.name))?;
-        report(&study.name, &out, &s, None);
-    }
-    println!("reproduced {} studies in {:.1} s -> {}", c.studies.len(), start.elapsed().as_secs_f64(), c.out.display());
-    Ok(())
-}
-
-pub fn merge(dirs: &[PathBuf], out: Option<&Path>) -> Result<()> {
-    let manifest = read_manifest(&dirs[0])?;
-    for d in &dirs[1..] {
-        if read_manifest(d)? != manifest {
-            return Err(anyhow!("{} holds parts of a different study than {}", d.display(), dirs[0].display()));
+            pool.install(|| run_one(study, &out, None, c.overwrite, c.quiet)).map_err(|e| failure(&study.name, e))?;
+        report(&study.name, &out, &s, None, t.elapsed());
+        if let Err(f) = outcome(study, &s) {
+            failed.push(f);
         }
     }
-    let study = Study::parse(Path::new(&manifest.source.path), &manifest.source.text)?;
-    let out = out.unwrap_or(&dirs[0]);
-    std::fs::create_dir_all(out).with_context(|| out.display().to_string())?;
-    let s = assemble(&study, dirs, out)?;
-    report(&study.name, out, &s, None);
-    Ok(())
+    println!("reproduced {} studies in {:.1} s -> {}", c.studies.len(), start.elapsed().as_secs_f64(), c.out.display());
+    match failed.into_iter().next() {
+        Some(f) => Err(f),
+        None => Ok(()),
+    }
+}
+
+pub fn merge(c: &MergeConfig) -> Result<(), Failure> {
+    let start = Instant::now();
+    std::fs::create_dir_all(&c.out).map_err(|e| Failure::Run(anyhow!("{}: {e}", c.out.display())))?;
+    let (study, s) = dhis_study::merge(&c.dirs, &c.out, c.overwrite).map_err(|e| failure("merge", e))?;
+    report(&study.name, &c.out, &s, None, start.elapsed());
+    outcome(&study, &s)
 }
