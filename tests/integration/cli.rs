@@ -82,7 +82,7 @@ fn bad_input_is_one_line_naming_key_value_and_range() {
     for p in dhis_model::registry::parameters() {
         assert!(listed.lines().any(|l| l.starts_with(&format!("{} ", p.name()))), "{} not listed", p.name());
     }
-    assert!(listed.contains("manoeuvre.sample_interval_s") && listed.contains("[0.00001, 10]"), "{listed}");
+    assert!(listed.contains("manoeuvre.sample_interval_s") && listed.contains("[1e-5, 10]"), "{listed}");
 
     let o = dhis(&["simulate", "--set", "hydraulics.lambda_a_f=1.2"]);
     assert_eq!(o.status.code(), Some(2));
@@ -212,5 +212,27 @@ fn version_and_result_files_name_the_commit() {
         }
         (None, commit) => assert!(commit.is_none() || line.contains(commit.unwrap_or_default())),
         (Some(head), None) => panic!("built inside the checkout at {head} but the commit is unknown"),
+    }
+}
+
+/// Guards docs/model.md's parameter tables against drifting from the registry: every row's
+/// valid range is the one `dhis params` enforces, and every parameter has a row.
+#[test]
+fn model_doc_parameter_tables_match_the_registry() {
+    let doc = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/model.md")).unwrap();
+    for p in dhis_model::registry::parameters() {
+        let row = doc
+            .lines()
+            .find(|l| l.starts_with('|') && l.contains(&format!("| `{}` |", p.name())))
+            .unwrap_or_else(|| panic!("docs/model.md has no table row for {}", p.name()));
+        let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+        assert_eq!(
+            cells[5],
+            p.range().to_string(),
+            "{}: docs/model.md says {}, the registry {}",
+            p.name(),
+            cells[5],
+            p.range()
+        );
     }
 }

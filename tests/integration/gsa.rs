@@ -63,7 +63,7 @@ fn sampled_designs_are_validated_with_file_line_and_range() {
     let dir = scratch("gsa_validate");
     for (body, expected) in [
         ("[design]\nkind = \"sobol\"\nranges = \"table3\"\n", "a sobol design needs `n`"),
-        ("[design]\nkind = \"sobol\"\nranges = \"table3\"\nn = 1\n", "n = 1 is outside its valid range [2, inf)"),
+        ("[design]\nkind = \"sobol\"\nranges = \"table3\"\nn = 1\n", "n = 1 is outside its valid range [2, 10000000]"),
         (
             "[design]\nkind = \"morris\"\nranges = \"table3\"\ntrajectories = 10\nlevels = 5\n",
             "levels = 5 must be even",
@@ -218,7 +218,8 @@ fn failed_runs_either_stop_the_analysis_or_drop_their_base_samples() {
         let o = dhis(&["analyze", out.to_str().unwrap()], &[]);
         let err = String::from_utf8_lossy(&o.stderr);
         if policy == "fail" {
-            assert_eq!(o.status.code(), Some(1), "{err}");
+            // Failed runs the study does not allow: exit 3, and no summaries from partial data.
+            assert_eq!(o.status.code(), Some(3), "{err}");
             assert!(err.contains("2 run(s) failed, the first at row 5") && err.contains("failed = \"drop\""), "{err}");
         } else {
             assert!(o.status.success(), "{err}");

@@ -8,6 +8,7 @@ mod cli;
 mod common;
 mod gsa;
 mod model;
+mod reliability;
 mod report;
 mod ride;
 mod study;

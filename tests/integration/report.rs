@@ -154,6 +154,6 @@ fn report_and_check_claims_name_what_is_missing() {
         let o = dhis(&[cmd, dir.to_str().unwrap()], &[]);
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(err.contains("fig07/runs.parquet: not found; `dhis reproduce --out"), "{cmd}: {err}");
-        assert_eq!(o.status.code(), Some(if cmd == "report" { 1 } else { 2 }), "{cmd}: {err}");
+        assert_eq!(o.status.code(), Some(2), "{cmd}: missing input is bad input: {err}");
     }
 }

@@ -115,7 +115,7 @@ fn symmetric_inputs_give_no_antisymmetric_response_and_back() {
     // The physics, on the unsplit A by dense solves: the mirror-odd outputs of an even input
     // (and the even outputs of an odd one) vanish to rounding.
     for s in Suspension::ALL {
-        let fr = FrequencyResponse::new(LinearModel::new(&model(s))).unwrap();
+        let fr = FrequencyResponse::new(LinearModel::new(&model(s)).unwrap()).unwrap();
         for f in [0.7, 1.5, 4.0, 11.0, 40.0] {
             let d = fr.dense(f);
             let resp = |o: Output, e: [f64; 4]| (0..4).map(|w| d[(o.row(), w)] * e[w]).sum::<c64>().norm();
@@ -156,7 +156,7 @@ fn doubling_the_frequency_grid_changes_sigma_by_less_than_0_1_percent() {
 fn modal_response_agrees_with_dense_solves_for_every_output() {
     for s in Suspension::ALL {
         let m = model(s);
-        let fr = FrequencyResponse::new(LinearModel::new(&m)).unwrap();
+        let fr = FrequencyResponse::new(LinearModel::new(&m).unwrap()).unwrap();
         assert!(fr.is_modal() && fr.is_split_by_parity(), "{s}");
         let rows: Vec<usize> = Output::ALL.iter().map(|o| o.row()).collect();
         for e in [[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0], [1.0, -1.0, 1.0, -1.0]] {
@@ -182,8 +182,8 @@ fn linearisation_error_is_bounded_by_halving_the_step_and_by_analytic_entries() 
     let p = Params::default();
     for s in Suspension::ALL {
         let m = model(s);
-        let lin = LinearModel::new(&m);
-        let half = LinearModel::with_step(&m, dhis_ride::linear::FD_STEP / 2.0);
+        let lin = LinearModel::new(&m).unwrap();
+        let half = LinearModel::with_step(&m, dhis_ride::linear::FD_STEP / 2.0).unwrap();
         let scale = (0..lin.n())
             .flat_map(|i| (0..lin.n()).map(move |j| (i, j)))
             .map(|(i, j)| lin.a[(i, j)].abs())

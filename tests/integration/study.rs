@@ -51,7 +51,7 @@ fn parsing_errors_name_file_line_column_and_the_fix() {
             format!(
                 "{HEAD}[design]\nkind = \"oat\"\n[[design.axis]]\nname = \"hydraulics.p0_mpa\"\nfrom = -1.0\nto = 2.0\npoints = 3\n"
             ),
-            "s.toml:6:8: hydraulics.p0_mpa = -1 is outside its valid range [0, inf) (MPa)",
+            "s.toml:6:8: hydraulics.p0_mpa = -1 is outside its valid range [0, 10] (MPa)",
         ),
         (
             format!("{HEAD}[design]\nkind = \"fractional\"\n"),
@@ -218,13 +218,15 @@ fn three_shards_merged_equal_the_unsharded_files() {
     for k in 1..=3 {
         let out = dir.join(format!("shard{k}"));
         let o = if k == 2 {
-            // The Slurm variables select the shard as well (1-based task ids here).
-            run(
-                &study,
-                &out,
-                &[],
-                &[("SLURM_ARRAY_TASK_ID", "2"), ("SLURM_ARRAY_TASK_COUNT", "3"), ("SLURM_ARRAY_TASK_MIN", "1")],
-            )
+            // `--shard slurm` takes the shard from the array variables (1-based task ids here).
+            let slurm = [
+                ("SLURM_ARRAY_TASK_ID", "2"),
+                ("SLURM_ARRAY_TASK_MIN", "1"),
+                ("SLURM_ARRAY_TASK_MAX", "3"),
+                ("SLURM_ARRAY_TASK_STEP", "1"),
+                ("SLURM_ARRAY_TASK_COUNT", "3"),
+            ];
+            run(&study, &out, &["--shard", "slurm"], &slurm)
         } else {
             run(&study, &out, &["--shard", &format!("{k}/3")], &[])
         };
@@ -243,7 +245,7 @@ fn three_shards_merged_equal_the_unsharded_files() {
     }
     // Merging an incomplete set is refused.
     let o = dhis(&["merge", parts[0].to_str().unwrap(), "--out", dir.join("bad").to_str().unwrap()], &[]);
-    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(o.status.code(), Some(2));
     assert!(
         String::from_utf8_lossy(&o.stderr).contains("2 of 3 chunks are missing"),
         "{}",
