@@ -5,6 +5,7 @@
 //! one shared `dhis reproduce`.
 
 mod cli;
+mod cluster;
 mod common;
 mod gsa;
 mod model;

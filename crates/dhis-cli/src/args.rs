@@ -71,6 +71,37 @@ pub enum Command {
     /// Print the result schema: every file's columns with type, unit and meaning, and the
     /// metadata keys (the text of docs/results-schema.md, or JSON).
     Schema(SchemaArgs),
+    /// Show what a sharded or interrupted study's folders hold: chunks done and missing, which
+    /// shard each missing chunk belongs to, tasks running now, and the command that finishes it.
+    Status(StatusArgs),
+}
+
+#[derive(Args)]
+pub struct StatusArgs {
+    /// The study's folders (its `--out`, or the folders of its shards).
+    #[arg(required = true, value_name = "DIR")]
+    pub dirs: Vec<PathBuf>,
+    /// Output format.
+    #[arg(long, value_enum, default_value = "text")]
+    pub format: StatusFormat,
+}
+
+/// Output formats of `dhis status`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum StatusFormat {
+    /// For a person.
+    Text,
+    /// For scripts.
+    Json,
+}
+
+pub fn status_config(a: StatusArgs) -> Result<StatusArgs> {
+    for d in &a.dirs {
+        if !d.join("parts").join("manifest.json").is_file() && !d.join("runs.parquet").is_file() {
+            bail!("{}: neither parts/manifest.json nor runs.parquet; not a study folder", d.display());
+        }
+    }
+    Ok(a)
 }
 
 /// The exit-status policy, the same for every subcommand.
@@ -285,7 +316,7 @@ pub struct RunConfig {
     pub threads: Option<usize>,
     pub resume: bool,
     pub overwrite: bool,
-    pub shard: Option<(usize, usize)>,
+    pub shard: Option<dhis_study::Shard>,
     pub quiet: bool,
     /// Test hook `DHIS_TEST_STOP_AFTER_CHUNKS`: stop as if interrupted after K chunks.
     pub stop_after_chunks: Option<usize>,
@@ -301,67 +332,40 @@ fn parse_shard(s: &str) -> Result<(usize, usize)> {
     Ok((k, n))
 }
 
-/// The values of Slurm's array variables that `--shard slurm` reads.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct SlurmArray {
-    pub id: usize,
-    pub min: usize,
-    pub max: usize,
-    pub step: usize,
-    pub count: usize,
-}
-
-impl SlurmArray {
-    /// Reads SLURM_ARRAY_TASK_ID, _MIN, _MAX, _STEP and _COUNT; every one must be set.
-    pub fn from_env() -> Result<Self> {
-        let var = |name: &str| -> Result<usize> {
-            let v = std::env::var(name).map_err(|_| {
-                anyhow!("--shard slurm: {name} is not set; run it inside a job array (sbatch --array=...)")
-            })?;
-            v.trim().parse().map_err(|_| anyhow!("--shard slurm: {name}={v} is not a whole number"))
-        };
-        Ok(Self {
-            id: var("SLURM_ARRAY_TASK_ID")?,
-            min: var("SLURM_ARRAY_TASK_MIN")?,
-            max: var("SLURM_ARRAY_TASK_MAX")?,
-            step: var("SLURM_ARRAY_TASK_STEP")?,
-            count: var("SLURM_ARRAY_TASK_COUNT")?,
-        })
+/// The array task `--shard slurm` runs as, from SLURM_ARRAY_TASK_ID, _MIN, _MAX, _STEP,
+/// _COUNT (all required) and SLURM_ARRAY_JOB_ID (recorded when set).
+pub fn slurm_task() -> Result<dhis_study::ArrayTask> {
+    let var = |name: &str| -> Result<usize> {
+        let v = std::env::var(name)
+            .map_err(|_| anyhow!("--shard slurm: {name} is not set; run it inside a job array (sbatch --array=...)"))?;
+        v.trim().parse().map_err(|_| anyhow!("--shard slurm: {name}={v} is not a whole number"))
+    };
+    let id = var("SLURM_ARRAY_TASK_ID")?;
+    let array = dhis_study::ArrayLayout {
+        min: var("SLURM_ARRAY_TASK_MIN")?,
+        max: var("SLURM_ARRAY_TASK_MAX")?,
+        step: var("SLURM_ARRAY_TASK_STEP")?,
+        count: var("SLURM_ARRAY_TASK_COUNT")?,
+        job_id: std::env::var("SLURM_ARRAY_JOB_ID").ok(),
+    };
+    if array.shard_of(id).is_none() {
+        bail!(
+            "--shard slurm: SLURM_ARRAY_TASK_ID={id} MIN={} MAX={} STEP={} COUNT={}: the tasks are not MIN, MIN+STEP, \
+             ..., MAX (a list array?) or the id is not one of them; use a range array (--array=A-B or A-B:S) or --shard K/N",
+            array.min,
+            array.max,
+            array.step,
+            array.count
+        );
     }
-
-    /// Shard K of N of this task: the array's tasks MIN, MIN + STEP, …, MAX are shards 1 … N.
-    /// Arrays that are not such a progression (lists like 1,3,8) are refused.
-    pub fn shard(&self) -> Result<(usize, usize)> {
-        let s = self;
-        let fail = |why: &str| {
-            anyhow!(
-                "--shard slurm: SLURM_ARRAY_TASK_ID={} MIN={} MAX={} STEP={} COUNT={}: {why}; use a range array \
-                 (--array=A-B or A-B:S) or --shard K/N",
-                s.id,
-                s.min,
-                s.max,
-                s.step,
-                s.count
-            )
-        };
-        if s.step == 0 || s.count == 0 {
-            return Err(fail("STEP and COUNT must be positive"));
-        }
-        if s.max < s.min || !(s.max - s.min).is_multiple_of(s.step) || (s.max - s.min) / s.step + 1 != s.count {
-            return Err(fail("the tasks are not MIN, MIN+STEP, ..., MAX (a list array?)"));
-        }
-        if s.id < s.min || s.id > s.max || !(s.id - s.min).is_multiple_of(s.step) {
-            return Err(fail("the task id is not one of the array's"));
-        }
-        Ok(((s.id - s.min) / s.step + 1, s.count))
-    }
+    Ok(dhis_study::ArrayTask { id, array })
 }
 
 pub fn run_config(a: RunArgs) -> Result<RunConfig> {
     let study = dhis_study::Study::load(&a.study)?;
     let shard = match a.shard {
-        Some(ShardArg::Fixed(k, n)) => Some((k, n)),
-        Some(ShardArg::Slurm) => Some(SlurmArray::from_env()?.shard()?),
+        Some(ShardArg::Fixed(k, n)) => Some(dhis_study::Shard::Fixed(k, n)),
+        Some(ShardArg::Slurm) => Some(dhis_study::Shard::Array(slurm_task()?)),
         None => None,
     };
     let stop_after_chunks = match std::env::var("DHIS_TEST_STOP_AFTER_CHUNKS") {

@@ -18,6 +18,7 @@ use std::process::ExitCode;
 use clap::Parser;
 
 fn main() -> ExitCode {
+    signals::default_sigpipe();
     let cli = args::Cli::parse();
     let result = match cli.command {
         args::Command::Simulate(a) => args::simulate_config(a).map_err(Failure::Usage).and_then(|c| simulate::run(&c)),
@@ -39,6 +40,7 @@ fn main() -> ExitCode {
             args::print_params();
             Ok(())
         }
+        args::Command::Status(a) => args::status_config(a).map_err(Failure::Usage).and_then(|c| study::status(&c)),
         args::Command::Schema(a) => {
             match a.format {
                 args::SchemaFormat::Md => print!("{}", dhis_study::schema::markdown()),

@@ -4,7 +4,7 @@
 
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
-use signal_hook::consts::{SIGINT, SIGTERM};
+use signal_hook::consts::{SIGINT, SIGPIPE, SIGTERM};
 
 /// Set by the first SIGINT or SIGTERM.
 pub static STOP: AtomicBool = AtomicBool::new(false);
@@ -32,4 +32,11 @@ pub fn exit_status() -> u8 {
         SIGTERM => 143,
         _ => 130,
     }
+}
+
+/// A closed stdout (`dhis status | head -1`) ends the process quietly, as it does any Unix
+/// filter, instead of a failed write panicking (Rust ignores SIGPIPE by default).
+pub fn default_sigpipe() {
+    static ALWAYS: AtomicBool = AtomicBool::new(true);
+    let _ = signal_hook::flag::register_conditional_default(SIGPIPE, &ALWAYS);
 }

@@ -118,7 +118,8 @@ fn is_failed_runs(e: &dhis_gsa::GsaError) -> bool {
 }
 
 /// The closing line of a study: rows ok / warned / failed, chunks, wall time, where.
-fn report(name: &str, out: &Path, s: &Summary, shard: Option<(usize, usize)>, wall: Duration) {
+fn report(name: &str, out: &Path, s: &Summary, wall: Duration) {
+    let shard = s.shard;
     let rows = s.ok + s.warning + s.failed;
     if s.already_complete {
         println!(
@@ -179,7 +180,7 @@ fn run_one(
         out: out.to_path_buf(),
         resume: c.is_some_and(|c| c.resume),
         overwrite,
-        shard: c.and_then(|c| c.shard),
+        shard: c.and_then(|c| c.shard.clone()),
         stop: &STOP,
         stop_after_chunks: c.and_then(|c| c.stop_after_chunks),
     };
@@ -197,6 +198,7 @@ fn failure(name: &str, e: RunError) -> Failure {
         | RunError::Foreign { .. }
         | RunError::Manifest { .. }
         | RunError::Rebuild { .. }
+        | RunError::Shard { .. }
         | RunError::MissingChunks { .. }) => Failure::Usage(anyhow!(e)),
         e => Failure::Run(anyhow!(e).context(format!("running {name}"))),
     }
@@ -209,7 +211,7 @@ pub fn run(c: &RunConfig) -> Result<(), Failure> {
     let s = pool
         .install(|| run_one(&c.study, &c.out, Some(c), c.overwrite, c.quiet))
         .map_err(|e| failure(&c.study.name, e))?;
-    report(&c.study.name, &c.out, &s, c.shard, start.elapsed());
+    report(&c.study.name, &c.out, &s, start.elapsed());
     outcome(&c.study, &s)
 }
 
@@ -223,7 +225,7 @@ pub fn reproduce(c: &ReproduceConfig) -> Result<(), Failure> {
         let t = Instant::now();
         let s =
             pool.install(|| run_one(study, &out, None, c.overwrite, c.quiet)).map_err(|e| failure(&study.name, e))?;
-        report(&study.name, &out, &s, None, t.elapsed());
+        report(&study.name, &out, &s, t.elapsed());
         if let Err(f) = outcome(study, &s) {
             failed.push(f);
         }
@@ -239,6 +241,34 @@ pub fn merge(c: &MergeConfig) -> Result<(), Failure> {
     let start = Instant::now();
     std::fs::create_dir_all(&c.out).map_err(|e| Failure::Run(anyhow!("{}: {e}", c.out.display())))?;
     let (study, s) = dhis_study::merge(&c.dirs, &c.out, c.overwrite).map_err(|e| failure("merge", e))?;
-    report(&study.name, &c.out, &s, None, start.elapsed());
+    report(&study.name, &c.out, &s, start.elapsed());
     outcome(&study, &s)
+}
+
+pub fn status(c: &crate::args::StatusArgs) -> Result<(), Failure> {
+    // A folder that holds only final files (no parts) is reported from its runs.parquet.
+    if c.dirs.iter().all(|d| !d.join("parts").join("manifest.json").is_file()) {
+        for d in &c.dirs {
+            let complete = dhis_study::analysis::check_complete(&d.join("runs.parquet")).is_ok();
+            match c.format {
+                crate::args::StatusFormat::Json => {
+                    println!("{}", serde_json::json!({"dirs": [d], "complete": complete, "next": []}))
+                }
+                crate::args::StatusFormat::Text => println!(
+                    "{}: {}",
+                    d.display(),
+                    if complete { "assembled: complete" } else { "runs.parquet is incomplete; rerun the study" }
+                ),
+            }
+        }
+        return Ok(());
+    }
+    let s = dhis_study::status::status(&c.dirs).map_err(|e| failure("status", e))?;
+    match c.format {
+        crate::args::StatusFormat::Json => {
+            println!("{}", serde_json::to_string_pretty(&s).map_err(|e| Failure::Run(e.into()))?)
+        }
+        crate::args::StatusFormat::Text => print!("{}", s.text()),
+    }
+    Ok(())
 }

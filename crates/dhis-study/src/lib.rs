@@ -11,13 +11,16 @@ pub mod records;
 pub mod runner;
 pub mod schema;
 pub mod sensitivity;
+pub mod status;
 pub mod study;
 
 pub use analysis::{AnalysisError, Analyzed, analyze};
 pub use io::{FileError, Frame, write_atomic, write_parquet};
 pub use progress::{Progress, Silent};
 pub use records::{RunRow, SensitivityRow, Status, psd_batch, runs_batch, timeseries_batch};
-pub use runner::{Manifest, RunError, RunOptions, Summary, assemble, merge, read_manifest, run_study};
+pub use runner::{
+    ArrayLayout, ArrayTask, Manifest, RunError, RunOptions, Shard, Summary, assemble, merge, read_manifest, run_study,
+};
 pub use study::{Analysis, Design, Study, StudyError, StudySource};
 
 /// The paper's studies, built in so `dhis reproduce` needs no files: (name, TOML text).

@@ -124,6 +124,14 @@ pub enum RunError {
         /// The first missing chunk.
         first: usize,
     },
+    /// A shard that does not fit the folder's array.
+    #[error("{}: {why}", .dir.display())]
+    Shard {
+        /// The folder.
+        dir: PathBuf,
+        /// What does not fit.
+        why: String,
+    },
     /// Stopped on request (Ctrl-C, SIGTERM or the test hook) with `done` of `total` chunks on
     /// disk.
     #[error("interrupted after {done} of {total} chunks; rerun with --resume to finish")]
@@ -143,12 +151,78 @@ pub struct RunOptions<'a> {
     pub resume: bool,
     /// Discard another study's results or parts in the folder instead of refusing.
     pub overwrite: bool,
-    /// `(k, n)`: compute only chunks with index ≡ k−1 (mod n), leave them as parts.
-    pub shard: Option<(usize, usize)>,
+    /// Compute only one shard's chunks and leave them as parts for `dhis merge`.
+    pub shard: Option<Shard>,
     /// Set from outside (Ctrl-C, SIGTERM) to stop after the chunk in flight.
     pub stop: &'a AtomicBool,
     /// Test hook: stop as if interrupted after this many chunks.
     pub stop_after_chunks: Option<usize>,
+}
+
+/// Which chunks a sharded run computes.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Shard {
+    /// Shard `k` of `n` (1-based): chunks with index ≡ k−1 (mod n).
+    Fixed(usize, usize),
+    /// A task of a Slurm job array: the shard is the task's place in the array the folder was
+    /// started with (recorded in its manifest), so a task resubmitted alone
+    /// (`sbatch --array=ID`) still computes its own chunks.
+    Array(ArrayTask),
+}
+
+/// One task of a job array, as Slurm describes it (SLURM_ARRAY_TASK_*, SLURM_ARRAY_JOB_ID).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ArrayTask {
+    /// SLURM_ARRAY_TASK_ID.
+    pub id: usize,
+    /// The array: SLURM_ARRAY_TASK_MIN, _MAX, _STEP, _COUNT and SLURM_ARRAY_JOB_ID.
+    pub array: ArrayLayout,
+}
+
+/// A job array whose tasks are MIN, MIN + STEP, …, MAX: shards 1 … COUNT.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ArrayLayout {
+    /// First task id.
+    pub min: usize,
+    /// Last task id.
+    pub max: usize,
+    /// Step between task ids.
+    pub step: usize,
+    /// Tasks in the array.
+    pub count: usize,
+    /// SLURM_ARRAY_JOB_ID, when known.
+    pub job_id: Option<String>,
+}
+
+impl ArrayLayout {
+    /// Whether the layout is a progression of `count` ids.
+    pub fn is_progression(&self) -> bool {
+        self.step > 0
+            && self.count > 0
+            && self.max >= self.min
+            && (self.max - self.min).is_multiple_of(self.step)
+            && (self.max - self.min) / self.step + 1 == self.count
+    }
+
+    /// The shard (K, N) of task `id`, if it is one of the array's.
+    pub fn shard_of(&self, id: usize) -> Option<(usize, usize)> {
+        (self.is_progression() && id >= self.min && id <= self.max && (id - self.min).is_multiple_of(self.step))
+            .then(|| ((id - self.min) / self.step + 1, self.count))
+    }
+
+    /// The task id of shard `k`.
+    pub fn task_of(&self, k: usize) -> usize {
+        self.min + (k - 1) * self.step
+    }
+
+    /// The array as sbatch writes it: `0-3` or `0-6:2`.
+    pub fn spec(&self) -> String {
+        if self.step == 1 {
+            format!("{}-{}", self.min, self.max)
+        } else {
+            format!("{}-{}:{}", self.min, self.max, self.step)
+        }
+    }
 }
 
 /// Counts of a finished run.
@@ -170,6 +244,8 @@ pub struct Summary {
     pub already_complete: bool,
     /// Why the sensitivity summaries were not written, when failed runs stopped them.
     pub summaries_refused: Option<String>,
+    /// The shard (K, N) computed, for a sharded run.
+    pub shard: Option<(usize, usize)>,
 }
 
 impl Summary {
@@ -185,6 +261,9 @@ impl Summary {
 /// The study and layout a parts folder belongs to.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Manifest {
+    /// The study's name.
+    #[serde(default)]
+    pub name: String,
     /// The study's identity ([`Study::hash`]).
     pub study_hash: String,
     /// The dhis version that wrote the parts.
@@ -199,6 +278,9 @@ pub struct Manifest {
     pub rows_per_point: u64,
     /// The study file, so `merge` can rebuild the study from the parts alone.
     pub source: crate::study::StudySource,
+    /// The job array the folder was started with, when its tasks shard by `--shard slurm`.
+    #[serde(default)]
+    pub array: Option<ArrayLayout>,
 }
 
 impl Manifest {
@@ -255,6 +337,7 @@ pub fn rows_per_point(study: &Study) -> u64 {
 pub fn manifest(study: &Study) -> Manifest {
     let points = study.design.len();
     Manifest {
+        name: study.name.clone(),
         study_hash: study.hash(),
         version: crate::DHIS_VERSION.to_string(),
         points,
@@ -262,6 +345,7 @@ pub fn manifest(study: &Study) -> Manifest {
         chunks: points.div_ceil(CHUNK_POINTS),
         rows_per_point: rows_per_point(study),
         source: study.source.clone(),
+        array: None,
     }
 }
 
@@ -282,8 +366,43 @@ pub fn study_metadata(study: &Study, layout: &schema::Layout, rows: Option<u64>)
     io::metadata(layout, &extra)
 }
 
-fn part_metadata(study: &Study, layout: &schema::Layout, chunk: usize) -> Vec<(String, String)> {
-    io::metadata(layout, &[(key::STUDY_HASH, study.hash()), (key::CHUNK, chunk.to_string())])
+fn part_metadata(
+    study: &Study,
+    layout: &schema::Layout,
+    chunk: usize,
+    shard: Option<(usize, usize)>,
+) -> Vec<(String, String)> {
+    let mut extra = vec![(key::STUDY_HASH, study.hash()), (key::CHUNK, chunk.to_string())];
+    if let Some((k, n)) = shard {
+        extra.push((key::SHARD, format!("{k}/{n}")));
+    }
+    io::metadata(layout, &extra)
+}
+
+/// Why a shard could not be resolved.
+fn shard_error(dir: &Path, why: String) -> RunError {
+    RunError::Shard { dir: dir.to_path_buf(), why }
+}
+
+/// The (K, N) a shard computes, given what the folder's manifest recorded of its array.
+fn resolve_shard(out: &Path, shard: &Shard, recorded: Option<&ArrayLayout>) -> Result<(usize, usize), RunError> {
+    match shard {
+        Shard::Fixed(k, n) => Ok((*k, *n)),
+        Shard::Array(task) => {
+            let layout = recorded.unwrap_or(&task.array);
+            layout.shard_of(task.id).ok_or_else(|| {
+                shard_error(
+                    out,
+                    format!(
+                        "array task {} is not one of the array this folder was started with (--array={}); \
+                         resubmit one of its task ids, or give --shard K/N",
+                        task.id,
+                        layout.spec()
+                    ),
+                )
+            })
+        }
+    }
 }
 
 /// What a folder's final runs.parquet says of itself.
@@ -454,17 +573,20 @@ fn has_parts(out: &Path) -> bool {
 /// Runs `study` as `opts` say; returns the row counts once every chunk is done.
 pub fn run_study(study: &Study, opts: &RunOptions<'_>, progress: &dyn Progress) -> Result<Summary, RunError> {
     let out = &opts.out;
-    let what = match opts.shard {
-        Some((k, n)) => format!("dhis run {} --shard {k}/{n}", study.source.path),
-        None => format!("dhis run {}", study.source.path),
+    let sharded = opts.shard.is_some();
+    let described = match &opts.shard {
+        Some(Shard::Fixed(k, n)) => format!(" --shard {k}/{n}"),
+        Some(Shard::Array(t)) => format!(
+            " --shard slurm (array task {}{})",
+            t.id,
+            t.array.job_id.as_ref().map(|j| format!(" of job {j}")).unwrap_or_default()
+        ),
+        None => String::new(),
     };
-    let mode = if opts.shard.is_some() { lock::Mode::Shared } else { lock::Mode::Exclusive };
+    let what = format!("dhis run {}{described}", study.source.path);
+    let mode = if sharded { lock::Mode::Shared } else { lock::Mode::Exclusive };
     let _folder = lock::lock_folder(out, mode, &what)?;
-    let _shard = opts
-        .shard
-        .map(|(k, n)| lock::lock_file(&lock::shard_lock_path(out, k, n), lock::Mode::Exclusive, &what))
-        .transpose()?;
-    let m = manifest(study);
+    let mut m = manifest(study);
     let parts = parts_dir(out);
 
     // Finished results in the folder: this study's (nothing to do on --resume) or another's.
@@ -479,7 +601,7 @@ pub fn run_study(study: &Study, opts: &RunOptions<'_>, progress: &dyn Progress) 
                 });
             }
             remove_final_files(out)?;
-        } else if f.complete && !has_parts(out) && (opts.resume || opts.shard.is_some()) {
+        } else if f.complete && !has_parts(out) && (opts.resume || sharded) {
             let mut summary = Summary { already_complete: true, chunks: m.chunks, ..Summary::default() };
             count_statuses(&out.join("runs.parquet"), &mut summary)?;
             return Ok(summary);
@@ -487,45 +609,61 @@ pub fn run_study(study: &Study, opts: &RunOptions<'_>, progress: &dyn Progress) 
     }
 
     // Parts in the folder: reuse this study's on --resume (or as a shard), refuse anything else.
-    match existing_manifest(out) {
-        Err(e) if !opts.overwrite => return Err(e),
-        Ok(Some(e)) if !e.compatible(&m) && !opts.overwrite => {
+    // Shards share the folder, so a shard never clears it unless asked to and alone.
+    let existing = match existing_manifest(out) {
+        Err(_) if opts.overwrite => None,
+        other => other?,
+    };
+    let reuse = match &existing {
+        Some(e) if e.compatible(&m) => {
+            if !opts.resume && !sharded && !opts.overwrite {
+                let done = (0..m.chunks).filter(|&c| chunk_path(out, "runs", c).exists()).count();
+                if done > 0 {
+                    return Err(RunError::Unfinished { dir: parts.clone(), done });
+                }
+            }
+            !opts.overwrite
+        }
+        Some(e) if !opts.overwrite => {
             return Err(RunError::OtherStudy {
                 dir: parts.clone(),
                 found: format!("{} from dhis {}", e.study_hash, e.version),
                 expected: m.study_hash,
             });
         }
-        Ok(Some(e)) if e.compatible(&m) && !opts.resume && opts.shard.is_none() && !opts.overwrite => {
-            let done = (0..m.chunks).filter(|&c| chunk_path(out, "runs", c).exists()).count();
-            if done > 0 {
-                return Err(RunError::Unfinished { dir: parts.clone(), done });
-            }
-        }
-        Ok(None) if has_parts(out) && !opts.overwrite => {
+        None if has_parts(out) && !opts.overwrite => {
             return Err(RunError::Foreign { path: parts.clone(), why: "holds files but no manifest.json".into() });
         }
-        _ => {}
-    }
-    let reuse = existing_manifest(out).ok().flatten().is_some_and(|e| e.compatible(&m)) && !opts.overwrite;
-    if parts.exists() && !reuse {
-        if opts.shard.is_some() {
-            // Shards share the folder: only a folder nobody else uses may be cleared.
-            let _alone = lock::lock_folder(out, lock::Mode::Exclusive, &what);
+        _ => false,
+    };
+    if parts.exists() && !reuse && (opts.overwrite || !sharded) {
+        let others = lock::held_shard_locks(out);
+        if sharded && !others.is_empty() {
+            return Err(LockError::Held { dir: out.clone(), holder: others.join("; ") }.into());
         }
         clear_parts(&parts)?;
     }
+    // The array a `--shard slurm` folder was started with is recorded by its first task.
+    if let Some(e) = existing.as_ref().filter(|_| reuse) {
+        m.array = e.array.clone();
+    } else if let Some(Shard::Array(t)) = &opts.shard {
+        m.array = Some(t.array.clone());
+    }
+    let shard = opts.shard.as_ref().map(|s| resolve_shard(out, s, m.array.as_ref())).transpose()?;
+    let _shard_lock = shard
+        .map(|(k, n)| lock::lock_file(&lock::shard_lock_path(out, k, n), lock::Mode::Exclusive, &what))
+        .transpose()?;
     fs::create_dir_all(&parts).map_err(|source| FileError::Io { path: parts.clone(), source })?;
     let manifest_path = parts.join("manifest.json");
     if !reuse {
         io::write_atomic(&manifest_path, serde_json::to_string_pretty(&m).unwrap_or_default().as_bytes())?;
     }
 
-    let mine: Vec<usize> = match opts.shard {
+    let mine: Vec<usize> = match shard {
         Some((k, n)) => m.shard_chunks(k, n),
         None => (0..m.chunks).collect(),
     };
-    let recomputed = verify_parts(&m, out, &mine, opts.shard.is_none())?;
+    let recomputed = verify_parts(&m, out, &mine, !sharded)?;
     let todo: Vec<usize> = mine.iter().copied().filter(|&c| !chunk_path(out, "runs", c).exists()).collect();
     progress.start(todo.iter().map(|&c| m.chunk_range(c).len() as u64).sum());
     let grid = RideGrid::new(&study.ride, study.params.speed_m_s()).ok();
@@ -546,11 +684,11 @@ pub fn run_study(study: &Study, opts: &RunOptions<'_>, progress: &dyn Progress) 
         let rows: Vec<RunRow> = rows.into_iter().flatten().collect();
         if study.timeseries {
             let series: Vec<Series> = series.into_iter().flatten().collect();
-            let meta = part_metadata(study, schema::timeseries(), c);
+            let meta = part_metadata(study, schema::timeseries(), c, shard);
             io::write_parquet(&chunk_path(out, "timeseries", c), &timeseries_batch(&study.name, &series, &meta)?)?;
         }
         // The runs part is written last: its presence marks the chunk complete.
-        let meta = part_metadata(study, schema::runs(), c);
+        let meta = part_metadata(study, schema::runs(), c, shard);
         io::write_parquet(&chunk_path(out, "runs", c), &runs_batch(&study.name, &rows, &meta)?)?;
         computed += 1;
         progress.advance(n_points);
@@ -560,8 +698,9 @@ pub fn run_study(study: &Study, opts: &RunOptions<'_>, progress: &dyn Progress) 
     if computed > 0 && opts.stop.load(Ordering::Relaxed) {
         return Err(RunError::Interrupted { done: mine.len(), total: mine.len() });
     }
-    let mut summary = Summary { computed_chunks: computed, chunks: mine.len(), recomputed, ..Summary::default() };
-    if opts.shard.is_none() {
+    let mut summary =
+        Summary { computed_chunks: computed, chunks: mine.len(), recomputed, shard, ..Summary::default() };
+    if !sharded {
         let assembled = assemble(study, std::slice::from_ref(out), out)?;
         summary = Summary { computed_chunks: computed, recomputed: summary.recomputed, ..assembled };
         clear_parts(&parts)?;

@@ -46,6 +46,8 @@ pub mod key {
     pub const GSA: &str = "dhis.gsa";
     /// Part files only: the chunk a part holds.
     pub const CHUNK: &str = "dhis.chunk";
+    /// Part files of a sharded run only: `K/N`, the shard that computed it.
+    pub const SHARD: &str = "dhis.shard";
 }
 
 /// The reference recorded under [`key::MODEL`].
@@ -808,8 +810,10 @@ pub fn markdown() -> String {
         let _ = writeln!(md, "| `{k}` | {v} |");
     }
     md.push_str(
-        "\nPart files under `parts/` (while a study runs) carry the same keys plus `dhis.chunk`; \
-         they are removed once the final files are assembled.\n\n\
+        "\nPart files under `parts/` (while a study runs) carry the layout, schema version, dhis \
+         version and commit, model reference and study hash, plus `dhis.chunk` (the chunk a part \
+         holds) and, for a sharded run, `dhis.shard` (`K/N`, the shard that computed it). They are \
+         removed once the final files are assembled.\n\n\
          ## A study folder\n\n\
          `runs.parquet` always; `sensitivity.parquet` and `sensitivity.md` for `oat`, `sobol` and \
          `morris` designs (`dhis analyze DIR` rewrites them from runs.parquet alone); \

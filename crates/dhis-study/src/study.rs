@@ -487,7 +487,13 @@ impl Study {
             column: 1,
             message: format!("cannot read: {e}"),
         })?;
-        Self::parse(path, &text)
+        let mut study = Self::parse(path, &text)?;
+        // Recorded absolute, so `dhis merge` and `dhis status` find the file (and the CSV it
+        // reads) from any working directory; the study's identity is its content, not its path.
+        if let Ok(abs) = std::fs::canonicalize(path) {
+            study.source.path = abs.display().to_string();
+        }
+        Ok(study)
     }
 
     /// Parses and validates study text; `path` names it in errors and anchors CSV paths.
