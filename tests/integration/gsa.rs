@@ -156,9 +156,10 @@ fn sobol_study_records_roles_writes_indices_and_analyze_recomputes_them() {
     assert!(stats.iter().any(|s| s.as_deref() == Some("S1")) && stats.iter().any(|s| s.as_deref() == Some("ST")));
     // R_g1/R_g2 barely matters for the roll amplitude; p0 and ΔA_f carry it.
     let md = fs::read_to_string(out.join("sensitivity.md")).unwrap();
-    let roll = md.split("## roll_amplitude_deg: S-III handling").nth(1).unwrap();
-    let first_row = roll.lines().find(|l| l.starts_with("| hydraulics.")).unwrap();
-    assert!(!first_row.contains("r_g12"), "{roll}");
+    let roll = md.split("(`roll_amplitude_deg`): S-III handling").nth(1).unwrap();
+    let first_row = roll.lines().find(|l| l.starts_with("| ") && !l.starts_with("| factor")).unwrap();
+    assert!(!first_row.contains("R<sub>g1</sub>"), "{roll}");
+    assert!(md.contains("p<sub>0</sub> ∈ [1, 3] MPa"), "factor ranges with units: {md}");
 
     // analyze rewrites the same bytes from runs.parquet alone, also after a sharded run + merge.
     let before = fs::read(out.join("sensitivity.parquet")).unwrap();

@@ -4,6 +4,7 @@
 //! run the built `dhis` binary end to end; report tests draw and check the paper's figures from
 //! one shared `dhis reproduce`.
 
+mod ci;
 mod cli;
 mod cluster;
 mod common;

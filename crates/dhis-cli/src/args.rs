@@ -67,7 +67,11 @@ pub enum Command {
     /// (missing or unreadable results).
     CheckClaims(CheckClaimsArgs),
     /// List every parameter name accepted by --set, with unit, default and valid range.
-    Params,
+    Params(ParamsArgs),
+    /// Compare a candidate result set with a baseline of the same design: metrics, failures,
+    /// rankings and indices that moved beyond tolerance. Exit 0 when nothing moved, 1 when
+    /// something did, 2 when the two cannot be compared (the report says how they differ).
+    Compare(CompareArgs),
     /// Print the result schema: every file's columns with type, unit and meaning, and the
     /// metadata keys (the text of docs/results-schema.md, or JSON).
     Schema(SchemaArgs),
@@ -153,6 +157,16 @@ pub struct AnalyzeArgs {
     /// A study folder holding runs.parquet (written by `dhis run` or `dhis merge`).
     #[arg(value_name = "DIR")]
     pub dir: PathBuf,
+    /// Output format of the summary line.
+    #[arg(long, value_enum, default_value = "text")]
+    pub format: TextFormat,
+}
+
+#[derive(Args)]
+pub struct ParamsArgs {
+    /// Output format.
+    #[arg(long, value_enum, default_value = "text")]
+    pub format: TextFormat,
 }
 
 #[derive(Args)]
@@ -174,9 +188,78 @@ pub struct CheckClaimsArgs {
     /// Folder written by `dhis reproduce`.
     #[arg(value_name = "RESULTS_DIR")]
     pub results: PathBuf,
-    /// Also write the table to this file.
+    /// Also write the output to this file.
     #[arg(long, value_name = "FILE")]
     pub out: Option<PathBuf>,
+    /// Output format: a Markdown table, JSON, or JUnit XML (one test case per claim).
+    #[arg(long, value_enum, default_value = "md")]
+    pub format: ReportFormat,
+    /// The verdicts the project expects (TOML: `[[claim]] id, holds, reason`; unlisted claims
+    /// are expected to hold). The exit status is then 0 while every verdict is the expected
+    /// one and 1 when any changes, so CI gates on a change of verdict.
+    #[arg(long, value_name = "FILE")]
+    pub expect: Option<PathBuf>,
+}
+
+/// Output formats of `dhis compare` and `dhis check-claims`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ReportFormat {
+    /// Markdown, fit for a pull-request comment or $GITHUB_STEP_SUMMARY.
+    Md,
+    /// JSON for scripts.
+    Json,
+    /// JUnit XML for CI test reports.
+    Junit,
+}
+
+/// Output formats of `dhis analyze` and `dhis params`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum TextFormat {
+    /// For a person.
+    Text,
+    /// For scripts.
+    Json,
+}
+
+#[derive(Args)]
+pub struct CompareArgs {
+    /// The baseline: a study folder, or a folder of study folders (`dhis reproduce` output).
+    #[arg(value_name = "BASE")]
+    pub base: PathBuf,
+    /// The candidate, of the same design.
+    #[arg(value_name = "CAND")]
+    pub cand: PathBuf,
+    /// A metric (and a g or Morris value) moved when |cand − base| > R·|base| + metric-atol.
+    #[arg(long, value_name = "R", default_value_t = 1e-6)]
+    pub metric_rtol: f64,
+    /// The absolute floor of the metric test.
+    #[arg(long, value_name = "A", default_value_t = 1e-12)]
+    pub metric_atol: f64,
+    /// A Sobol index (S1, ST, S2) moved when |cand − base| > A.
+    #[arg(long, value_name = "A", default_value_t = 1e-3)]
+    pub index_atol: f64,
+    /// Output format.
+    #[arg(long, value_enum, default_value = "md")]
+    pub format: ReportFormat,
+    /// Also write the output to this file.
+    #[arg(long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+}
+
+pub fn compare_config(a: CompareArgs) -> Result<CompareArgs> {
+    for (what, v) in
+        [("--metric-rtol", a.metric_rtol), ("--metric-atol", a.metric_atol), ("--index-atol", a.index_atol)]
+    {
+        if !(v.is_finite() && v >= 0.0) {
+            bail!("{what} {v}: outside its valid range [0, inf)");
+        }
+    }
+    for d in [&a.base, &a.cand] {
+        if !d.is_dir() {
+            bail!("{}: not a folder", d.display());
+        }
+    }
+    Ok(a)
 }
 
 /// A validated `dhis report`.
@@ -302,11 +385,11 @@ pub fn merge_config(a: MergeArgs) -> Result<MergeConfig> {
     Ok(MergeConfig { dirs: a.dirs, out, overwrite: a.overwrite })
 }
 
-pub fn analyze_config(a: AnalyzeArgs) -> Result<PathBuf> {
+pub fn analyze_config(a: AnalyzeArgs) -> Result<AnalyzeArgs> {
     if !a.dir.join("runs.parquet").is_file() {
         bail!("{}: no runs.parquet; `dhis run` or `dhis merge` writes it", a.dir.display());
     }
-    Ok(a.dir)
+    Ok(a)
 }
 
 /// A validated `dhis run`.
@@ -642,7 +725,29 @@ fn read_steer_table(path: &Path) -> Result<SteerTable> {
     Ok(table)
 }
 
-pub fn print_params() {
+pub fn print_params(a: &ParamsArgs) {
+    if a.format == TextFormat::Json {
+        let list: Vec<serde_json::Value> = registry::parameters()
+            .map(|p| {
+                let r = p.range();
+                serde_json::json!({
+                    "name": p.name(),
+                    "symbol": p.symbol(),
+                    "unit": p.unit(),
+                    "default": p.default_value(),
+                    "min": r.min,
+                    "min_inclusive": r.min_inclusive,
+                    "max": r.max,
+                    "max_inclusive": r.max_inclusive,
+                    "derived": p.derived(),
+                    "manoeuvre": p.is_manoeuvre(),
+                    "description": p.description(),
+                })
+            })
+            .collect();
+        println!("{:#}", serde_json::Value::Array(list));
+        return;
+    }
     println!("{:<40} {:>12} {:<10} {:<18} description", "name", "default", "unit", "valid");
     for p in registry::parameters() {
         let default = p.default_value().map_or("-".to_string(), dhis_model::params::show);

@@ -31,13 +31,14 @@ fn main() -> ExitCode {
             args::reproduce_config(a).map_err(Failure::Usage).and_then(|c| study::reproduce(&c))
         }
         args::Command::Merge(a) => args::merge_config(a).map_err(Failure::Usage).and_then(|c| study::merge(&c)),
-        args::Command::Analyze(a) => args::analyze_config(a).map_err(Failure::Usage).and_then(|d| study::analyze(&d)),
+        args::Command::Analyze(a) => args::analyze_config(a).map_err(Failure::Usage).and_then(|c| study::analyze(&c)),
+        args::Command::Compare(a) => args::compare_config(a).map_err(Failure::Usage).and_then(|c| report::compare(&c)),
         args::Command::Report(a) => args::report_config(a).map_err(Failure::Usage).and_then(|c| report::report(&c)),
         args::Command::CheckClaims(a) => {
             args::check_claims_config(a).map_err(Failure::Usage).and_then(|c| report::check_claims(&c))
         }
-        args::Command::Params => {
-            args::print_params();
+        args::Command::Params(a) => {
+            args::print_params(&a);
             Ok(())
         }
         args::Command::Status(a) => args::status_config(a).map_err(Failure::Usage).and_then(|c| study::status(&c)),

@@ -2,11 +2,11 @@
 
 use std::fs;
 
-use anyhow::Context;
-use dhis_report::{Results, check_claims as evaluate, claims_markdown, write_report};
+use dhis_report::claims::{Expectations, verdicts, verdicts_json, verdicts_junit, verdicts_markdown};
+use dhis_report::{Results, check_claims as evaluate, write_report};
 
 use crate::Failure;
-use crate::args::{CheckClaimsArgs, ReportConfig};
+use crate::args::{CheckClaimsArgs, ReportConfig, ReportFormat};
 
 fn read_failure(e: dhis_report::ReportError) -> Failure {
     match e {
@@ -30,13 +30,59 @@ pub fn report(c: &ReportConfig) -> Result<(), Failure> {
     Ok(())
 }
 
-/// Prints the claims table; [`Failure::Verdict`] when any claim does not hold.
+/// Prints the claims (Markdown, JSON or JUnit); [`Failure::Verdict`] when any claim does not
+/// hold, or with `--expect`, when any verdict is not the expected one.
 pub fn check_claims(c: &CheckClaimsArgs) -> Result<(), Failure> {
     let claims = evaluate(&Results::load(&c.results).map_err(read_failure)?).map_err(read_failure)?;
-    let table = claims_markdown(&claims);
-    print!("{table}");
+    let expect = match &c.expect {
+        Some(path) => {
+            let text = fs::read_to_string(path)
+                .map_err(|e| Failure::Usage(anyhow::anyhow!("--expect {}: {e}", path.display())))?;
+            Some(
+                Expectations::parse(&path.display().to_string(), &text, &claims)
+                    .map_err(|e| Failure::Usage(e.into()))?,
+            )
+        }
+        None => None,
+    };
+    let v = verdicts(&claims, expect.as_ref());
+    let text = match c.format {
+        ReportFormat::Md => verdicts_markdown(&v, expect.is_some()),
+        ReportFormat::Json => format!("{:#}\n", verdicts_json(&v)),
+        ReportFormat::Junit => verdicts_junit(&v),
+    };
+    print!("{text}");
     if let Some(out) = &c.out {
-        fs::write(out, &table).with_context(|| out.display().to_string()).map_err(Failure::Run)?;
+        dhis_study::write_atomic(out, text.as_bytes()).map_err(|e| Failure::Run(e.into()))?;
     }
-    if claims.iter().all(|c| c.holds) { Ok(()) } else { Err(Failure::Verdict) }
+    if v.iter().all(|x| x.as_expected) { Ok(()) } else { Err(Failure::Verdict) }
+}
+
+/// `dhis compare`: 0 nothing moved, 1 something did, 2 the two cannot be compared.
+pub fn compare(c: &crate::args::CompareArgs) -> Result<(), Failure> {
+    use dhis_study::compare::{self, Tolerances};
+    let tol = Tolerances { metric_rtol: c.metric_rtol, metric_atol: c.metric_atol, index_atol: c.index_atol };
+    let result = compare::compare(&c.base, &c.cand, tol).map_err(|e| Failure::Usage(e.into()))?;
+    let text = match c.format {
+        ReportFormat::Md => compare::markdown(&result, 20),
+        ReportFormat::Json => {
+            format!("{:#}\n", serde_json::to_value(&result).map_err(|e| Failure::Run(e.into()))?)
+        }
+        ReportFormat::Junit => compare::junit(&result),
+    };
+    print!("{text}");
+    if let Some(out) = &c.out {
+        dhis_study::write_atomic(out, text.as_bytes()).map_err(|e| Failure::Run(e.into()))?;
+    }
+    if result.incomparable() {
+        Err(Failure::Usage(anyhow::anyhow!(
+            "{} and {} cannot be compared: their designs differ",
+            c.base.display(),
+            c.cand.display()
+        )))
+    } else if result.changed() {
+        Err(Failure::Verdict)
+    } else {
+        Ok(())
+    }
 }

@@ -87,7 +87,8 @@ fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
     b.build().map_err(|e| anyhow!("starting the thread pool: {e}"))
 }
 
-pub fn analyze(dir: &Path) -> Result<(), Failure> {
+pub fn analyze(c: &crate::args::AnalyzeArgs) -> Result<(), Failure> {
+    let dir = c.dir.as_path();
     let _lock = dhis_study::lock::lock_folder(dir, dhis_study::lock::Mode::Exclusive, "dhis analyze")
         .map_err(|e| Failure::Usage(e.into()))?;
     let analyzed = dhis_study::analyze(dir).map_err(|e| match &e {
@@ -100,6 +101,22 @@ pub fn analyze(dir: &Path) -> Result<(), Failure> {
         dhis_study::AnalysisError::NoSummary { .. } => Failure::Usage(e.into()),
         _ => Failure::Run(e.into()),
     })?;
+    if c.format == crate::args::TextFormat::Json {
+        let v = match &analyzed {
+            dhis_study::Analyzed::Oat => {
+                serde_json::json!({"method": "oat", "sensitivity": dir.join("sensitivity.parquet")})
+            }
+            dhis_study::Analyzed::Gsa(s) => serde_json::json!({
+                "method": "gsa",
+                "analysed": s.analysed,
+                "constant": s.constant,
+                "dropped": s.dropped,
+                "sensitivity": dir.join("sensitivity.parquet"),
+            }),
+        };
+        println!("{v}");
+        return Ok(());
+    }
     match analyzed {
         dhis_study::Analyzed::Oat => println!("g(x) recomputed -> {}", dir.join("sensitivity.parquet").display()),
         dhis_study::Analyzed::Gsa(s) => println!(

@@ -28,7 +28,7 @@ pub const FLATTENS: f64 = 0.5;
 pub const DELTA_A_F_WINDOWS_CM2: [f64; 3] = [1.0, 8.0, 13.0];
 
 /// One claim of the paper and what dhis measured.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Claim {
     /// Stable identifier, `C1`, …
     pub id: String,
@@ -546,4 +546,202 @@ mod tests {
         assert!(md.contains("1 of 2 claims hold."));
         assert_eq!(split_row("| C1 | a \\|claim\\| | x | y | holds |").unwrap()[1], " a |claim| ");
     }
+}
+
+/// The verdicts a project expects (`check-claims --expect FILE`): every claim is expected to
+/// hold unless the file lists it with `holds = false` and the reason.
+#[derive(Clone, Debug, Default, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Expectations {
+    /// The claims whose expected verdict is recorded.
+    #[serde(default)]
+    pub claim: Vec<Expected>,
+}
+
+/// One recorded verdict.
+#[derive(Clone, Debug, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Expected {
+    /// Claim id, `C11`.
+    pub id: String,
+    /// Whether the claim is expected to hold.
+    pub holds: bool,
+    /// Why (required when it is expected not to hold).
+    #[serde(default)]
+    pub reason: String,
+}
+
+/// Why an expectations file cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum ExpectError {
+    /// Not valid TOML of the expected shape.
+    #[error("{path}: {message}")]
+    Parse {
+        /// The file.
+        path: String,
+        /// What is wrong, with line and column.
+        message: String,
+    },
+    /// A claim id the check does not know.
+    #[error("{path}: claim `{id}` is not one of C1–C{n}")]
+    Unknown {
+        /// The file.
+        path: String,
+        /// The id.
+        id: String,
+        /// Claims there are.
+        n: usize,
+    },
+    /// A claim expected not to hold without a reason.
+    #[error("{path}: claim `{id}` is expected not to hold but gives no `reason`")]
+    NoReason {
+        /// The file.
+        path: String,
+        /// The id.
+        id: String,
+    },
+    /// A claim listed twice.
+    #[error("{path}: claim `{id}` is listed twice")]
+    Twice {
+        /// The file.
+        path: String,
+        /// The id.
+        id: String,
+    },
+}
+
+impl Expectations {
+    /// Parses an expectations file and checks it against the claims that exist.
+    pub fn parse(path: &str, text: &str, claims: &[Claim]) -> Result<Self, ExpectError> {
+        let e: Expectations = toml::from_str(text).map_err(|err| ExpectError::Parse {
+            path: path.to_string(),
+            message: err.message().trim().replace('\n', " "),
+        })?;
+        let mut seen: Vec<&str> = Vec::new();
+        for x in &e.claim {
+            if !claims.iter().any(|c| c.id == x.id) {
+                return Err(ExpectError::Unknown { path: path.into(), id: x.id.clone(), n: claims.len() });
+            }
+            if seen.contains(&x.id.as_str()) {
+                return Err(ExpectError::Twice { path: path.into(), id: x.id.clone() });
+            }
+            if !x.holds && x.reason.trim().is_empty() {
+                return Err(ExpectError::NoReason { path: path.into(), id: x.id.clone() });
+            }
+            seen.push(&x.id);
+        }
+        Ok(e)
+    }
+
+    /// The expected verdict of a claim and its reason.
+    pub fn of(&self, id: &str) -> (bool, &str) {
+        self.claim.iter().find(|x| x.id == id).map_or((true, ""), |x| (x.holds, x.reason.as_str()))
+    }
+}
+
+/// A claim with its expected verdict.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Verdict {
+    /// The claim as measured.
+    #[serde(flatten)]
+    pub claim: Claim,
+    /// The verdict expected (true when no expectations are given).
+    pub expected: bool,
+    /// Why it is expected not to hold.
+    pub reason: String,
+    /// Whether the measured verdict is the expected one.
+    pub as_expected: bool,
+}
+
+/// The claims against their expected verdicts.
+pub fn verdicts(claims: &[Claim], expect: Option<&Expectations>) -> Vec<Verdict> {
+    claims
+        .iter()
+        .map(|c| {
+            let (expected, reason) = expect.map_or((true, ""), |e| e.of(&c.id));
+            Verdict { claim: c.clone(), expected, reason: reason.to_string(), as_expected: c.holds == expected }
+        })
+        .collect()
+}
+
+/// The verdicts as JSON: claims, expected verdicts, and the counts.
+pub fn verdicts_json(v: &[Verdict]) -> serde_json::Value {
+    serde_json::json!({
+        "claims": v,
+        "hold": v.iter().filter(|x| x.claim.holds).count(),
+        "total": v.len(),
+        "unexpected": v.iter().filter(|x| !x.as_expected).map(|x| x.claim.id.clone()).collect::<Vec<_>>(),
+    })
+}
+
+fn xml(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+}
+
+/// The verdicts as JUnit XML: a test case per claim, failing when its verdict is not the
+/// expected one.
+pub fn verdicts_junit(v: &[Verdict]) -> String {
+    let failures = v.iter().filter(|x| !x.as_expected).count();
+    let mut s = format!(
+        "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<testsuites name=\"dhis check-claims\" tests=\"{}\" failures=\"{failures}\">\n  <testsuite name=\"paper claims\" tests=\"{}\" failures=\"{failures}\">\n",
+        v.len(),
+        v.len()
+    );
+    for x in v {
+        let name = format!("{} {} ({})", x.claim.id, x.claim.statement, x.claim.figure);
+        if x.as_expected {
+            s += &format!("    <testcase classname=\"dhis.claims\" name=\"{}\"/>\n", xml(&name));
+        } else {
+            let msg = format!(
+                "expected it {} but it {}: {}",
+                if x.expected { "to hold" } else { "not to hold" },
+                if x.claim.holds { "holds" } else { "does not hold" },
+                x.claim.measured
+            );
+            s += &format!(
+                "    <testcase classname=\"dhis.claims\" name=\"{}\"><failure message=\"{}\">{}</failure></testcase>\n",
+                xml(&name),
+                xml(&msg),
+                xml(&msg)
+            );
+        }
+    }
+    s += "  </testsuite>\n</testsuites>\n";
+    s
+}
+
+/// The verdicts as Markdown: the claims table with the expected verdict when expectations are
+/// given, and a line naming any claim whose verdict changed.
+pub fn verdicts_markdown(v: &[Verdict], with_expectations: bool) -> String {
+    let claims: Vec<Claim> = v.iter().map(|x| x.claim.clone()).collect();
+    if !with_expectations {
+        return claims_markdown(&claims);
+    }
+    let mut s = String::from(
+        "| # | claim (the paper's) | from | measured (dhis) | verdict | expected |\n|---|---|---|---|---|---|\n",
+    );
+    for x in v {
+        let verdict = if x.claim.holds { "holds" } else { "**does not hold**" };
+        let expected = match (x.as_expected, x.expected) {
+            (true, true) => "holds".to_string(),
+            (true, false) => format!("does not hold: {}", escape(&x.reason)),
+            (false, e) => format!("**changed** (expected it {})", if e { "to hold" } else { "not to hold" }),
+        };
+        s += &format!(
+            "| {} | {} | {} | {} | {verdict} | {expected} |\n",
+            x.claim.id,
+            escape(x.claim.statement),
+            x.claim.figure,
+            escape(&x.claim.measured)
+        );
+    }
+    let held = v.iter().filter(|x| x.claim.holds).count();
+    let changed: Vec<&str> = v.iter().filter(|x| !x.as_expected).map(|x| x.claim.id.as_str()).collect();
+    s += &format!("\n{held} of {} claims hold; ", v.len());
+    s += &if changed.is_empty() {
+        "every verdict is the expected one.\n".to_string()
+    } else {
+        format!("verdicts changed: {}.\n", changed.join(", "))
+    };
+    s
 }

@@ -183,3 +183,72 @@ pub fn rank_rows(rows: &mut [SensitivityRow], score: impl Fn(&SensitivityRow) ->
         r.rank = k;
     }
 }
+
+/// A registry or schema symbol (`_` starts a subscript that runs to the next `/`) as Markdown:
+/// `p_0` → `p<sub>0</sub>`, `R_g1/R_g2` → `R<sub>g1</sub>/R<sub>g2</sub>`.
+pub fn md_symbol(symbol: &str) -> String {
+    symbol
+        .split('/')
+        .map(|part| match part.split_once('_') {
+            Some((base, sub)) => format!("{base}<sub>{sub}</sub>"),
+            None => part.to_string(),
+        })
+        .collect::<Vec<_>>()
+        .join("/")
+}
+
+/// A parameter as a person reads it in a table: its symbol and unit, `p<sub>0</sub> (MPa)`.
+pub fn param_label(name: &str) -> String {
+    match dhis_model::registry::find(name) {
+        Ok(p) if p.unit() == "1" => md_symbol(p.symbol()),
+        Ok(p) => format!("{} ({})", md_symbol(p.symbol()), schema::display_unit(p.unit())),
+        Err(_) => name.to_string(),
+    }
+}
+
+/// `v` with `digits` significant digits as a plain decimal (`397.7`, `0.001235`, `12 350`
+/// style grouping is left out so the text stays machine-readable); scientific only below 1e-4
+/// or from 1e9 on, and `0` for zero.
+pub fn sig(v: f64, digits: usize) -> String {
+    if !v.is_finite() {
+        return if v.is_nan() {
+            "–".to_string()
+        } else if v > 0.0 {
+            "inf".to_string()
+        } else {
+            "-inf".to_string()
+        };
+    }
+    if v == 0.0 {
+        return "0".to_string();
+    }
+    let a = v.abs();
+    if !(1e-4..1e9).contains(&a) {
+        return format!("{:.*e}", digits.saturating_sub(1), v);
+    }
+    let magnitude = a.log10().floor() as i32;
+    let decimals = (digits as i32 - 1 - magnitude).max(0) as usize;
+    let s = format!("{v:.decimals$}");
+    // Rounding can carry into a new digit (9.9996 → 10.000): drop the surplus decimal.
+    if decimals > 0 && s.trim_start_matches('-').replace('.', "").trim_start_matches('0').len() > digits {
+        return format!("{v:.*}", decimals - 1);
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::sig;
+
+    #[test]
+    fn numbers_read_as_plain_decimals_with_four_significant_digits() {
+        assert_eq!(sig(397.66, 4), "397.7");
+        assert_eq!(sig(0.0012346, 4), "0.001235");
+        assert_eq!(sig(0.0, 4), "0");
+        assert_eq!(sig(-1.5, 4), "-1.500");
+        assert_eq!(sig(9.99996, 4), "10.00");
+        assert_eq!(sig(123456.0, 4), "123456");
+        assert_eq!(sig(1.6e-6, 4), "1.600e-6");
+        assert_eq!(sig(4.6e8, 4), "460000000");
+    }
+}

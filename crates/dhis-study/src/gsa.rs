@@ -12,11 +12,13 @@ use dhis_gsa::{
 };
 use serde::{Deserialize, Serialize};
 
-use crate::analysis::{AnalysisError, rank_rows, write_sensitivity};
+use crate::analysis::{AnalysisError, md_symbol, rank_rows, sig, write_sensitivity};
 use crate::io::Frame;
 use crate::records::{SensitivityRow, Status};
 use crate::schema::{self, col};
 use crate::study::{Design, FailedRuns, SensitivitySettings, Study};
+use dhis_model::params::show;
+use dhis_model::registry;
 
 /// Which estimator a sampled design feeds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -313,8 +315,17 @@ fn markdown(spec: &GsaSpec, rows: &[SensitivityRow], notes: &[String]) -> String
         if spec.method == Method::Sobol { "Sobol" } else { "Morris" },
         spec.study
     );
-    let ranges: Vec<String> = spec.factors.iter().map(|f| format!("{} ∈ [{}, {}]", f.name, f.from, f.to)).collect();
-    let _ = writeln!(md, "Factors: {}.\n", ranges.join(", "));
+    let symbol = |name: &str| registry::find(name).map_or(name.to_string(), |p| md_symbol(p.symbol()));
+    let ranges: Vec<String> = spec
+        .factors
+        .iter()
+        .map(|f| {
+            let unit = registry::find(&f.name).map_or("", |p| schema::display_unit(p.unit()));
+            let unit = if unit == "–" { String::new() } else { format!(" {unit}") };
+            format!("{} ∈ [{}, {}]{unit} (`{}`)", symbol(&f.name), show(f.from), show(f.to), f.name)
+        })
+        .collect();
+    let _ = writeln!(md, "Factors, uniform over their ranges: {}.\n", ranges.join(", "));
     let _ = writeln!(
         md,
         "Intervals: ± the {} % bootstrap half-width (z·std, as SALib), {} resamples, seed {}; failed runs: {}.\n",
@@ -337,11 +348,13 @@ fn markdown(spec: &GsaSpec, rows: &[SensitivityRow], notes: &[String]) -> String
     }
     for (g, members) in &cases {
         let mode = g.mode.as_ref().map(|m| format!(", {m}")).unwrap_or_default();
-        let _ = writeln!(md, "## {}: {} {}{mode}\n", g.metric, g.suspension, g.analysis);
+        let (msym, munit) =
+            schema::find_metric(g.metric).map_or((g.metric, ""), |m| (m.symbol, schema::display_unit(m.unit)));
+        let _ = writeln!(md, "## {} (`{}`): {} {}{mode}\n", md_symbol(msym), g.metric, g.suspension, g.analysis);
         let header = if spec.method == Method::Sobol {
-            "| factor | S1 | ST |\n|---|---:|---:|"
+            "| factor | S1 | ST |\n|---|---:|---:|".to_string()
         } else {
-            "| factor | μ* | μ | σ |\n|---|---:|---:|---:|"
+            format!("| factor | μ* ({munit}) | μ ({munit}) | σ ({munit}) |\n|---|---:|---:|---:|")
         };
         let _ = writeln!(md, "{header}");
         let get = |stat: &str, f: &str| {
@@ -354,16 +367,20 @@ fn markdown(spec: &GsaSpec, rows: &[SensitivityRow], notes: &[String]) -> String
             v(b).total_cmp(&v(a))
         });
         for f in &order {
+            let sobol = spec.method == Method::Sobol;
             let cell = |stat| {
-                get(stat, &f.name).map_or("–".to_string(), |o| match o.conf {
-                    Some(c) => format!("{:.4} ± {:.4}", o.value, c),
-                    None => format!("{:.4}", o.value),
+                get(stat, &f.name).map_or("–".to_string(), |o| {
+                    let v = |x: f64| if sobol { format!("{x:.3}") } else { sig(x, 4) };
+                    match o.conf {
+                        Some(c) => format!("{} ± {}", v(o.value), v(c)),
+                        None => v(o.value),
+                    }
                 })
             };
-            if spec.method == Method::Sobol {
-                let _ = writeln!(md, "| {} | {} | {} |", f.name, cell(first), cell(second));
+            if sobol {
+                let _ = writeln!(md, "| {} | {} | {} |", symbol(&f.name), cell(first), cell(second));
             } else {
-                let _ = writeln!(md, "| {} | {} | {} | {} |", f.name, cell(first), cell("mu"), cell(second));
+                let _ = writeln!(md, "| {} | {} | {} | {} |", symbol(&f.name), cell(first), cell("mu"), cell(second));
             }
         }
         let s2: Vec<String> = members
@@ -371,9 +388,9 @@ fn markdown(spec: &GsaSpec, rows: &[SensitivityRow], notes: &[String]) -> String
             .filter(|o| o.statistic == "S2")
             .map(|o| {
                 format!(
-                    "{} × {}: {:.4} ± {:.4}",
-                    o.parameter,
-                    o.parameter2.as_deref().unwrap_or(""),
+                    "{} × {}: {:.3} ± {:.3}",
+                    symbol(&o.parameter),
+                    symbol(o.parameter2.as_deref().unwrap_or("")),
                     o.value,
                     o.conf.unwrap_or(f64::NAN)
                 )
@@ -382,12 +399,13 @@ fn markdown(spec: &GsaSpec, rows: &[SensitivityRow], notes: &[String]) -> String
         if !s2.is_empty() {
             let _ = writeln!(md, "\nS2: {}", s2.join("; "));
         }
-        let (samples, dropped) = (members[0].samples, members[0].dropped);
+        let (samples, dropped, warned) = (members[0].samples, members[0].dropped, members[0].warned);
         let unit = if spec.method == Method::Sobol { "base samples" } else { "trajectories" };
         let _ = writeln!(
             md,
-            "\n{samples} {unit}{}; ranked by {lead}.\n",
-            if dropped > 0 { format!(" ({dropped} dropped)") } else { String::new() }
+            "\n{samples} {unit}{}; {warned} warned run(s) entered the estimate; ranked by {}.\n",
+            if dropped > 0 { format!(" ({dropped} dropped for failed runs)") } else { String::new() },
+            if lead == "mu_star" { "μ*" } else { lead }
         );
     }
     if !notes.is_empty() {

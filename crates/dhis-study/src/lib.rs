@@ -3,6 +3,7 @@
 //! summaries.
 
 pub mod analysis;
+pub mod compare;
 pub mod gsa;
 pub mod io;
 pub mod lock;

@@ -358,6 +358,22 @@ pub const RIDE_METRICS: [RideMetric; 6] = [
     (def(metric::SIGMA_AW, "σ_aw", "m/s^2", "total sqrt(sum k^2 sigma^2) over x, y, z"), |r| r.total_m_s2),
 ];
 
+/// A unit as a person reads it (`cm^2` → `cm²`, `Pa s/m^3` → `Pa·s/m³`, `1` → `–`); the
+/// schema keeps the ASCII form in the field metadata.
+pub fn display_unit(unit: &str) -> &str {
+    match unit {
+        "cm^2" => "cm²",
+        "m/s^2" => "m/s²",
+        "rad/s^2" => "rad/s²",
+        "Pa s/m^3" => "Pa·s/m³",
+        "kg m^2" => "kg·m²",
+        "N s/m" => "N·s/m",
+        "m^3" => "m³",
+        "1" => "–",
+        other => other,
+    }
+}
+
 /// Every metric column, handling then ride.
 pub fn metrics() -> impl Iterator<Item = Metric> {
     HANDLING_METRICS.iter().map(|m| m.0).chain(RIDE_METRICS.iter().map(|m| m.0))

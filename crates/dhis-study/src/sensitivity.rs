@@ -160,45 +160,135 @@ pub fn write(spec: &OatSpec, runs: &Path, out: &Path, study_json: &str) -> Resul
 }
 
 fn markdown(spec: &OatSpec, rows: &[SensitivityRow]) -> String {
+    use crate::analysis::{md_symbol, param_label, sig};
     let params: Vec<&str> = spec.axes.iter().map(String::as_str).collect();
+    let symbol = |p: &str| dhis_model::registry::find(p).map_or(p.to_string(), |x| md_symbol(x.symbol()));
     let mut md = format!("# Sensitivity of {}: g(x) = |x_max − x_min|\n\n{}\n\n", spec.name, spec.description);
-    let mut section: Option<(String, Option<String>)> = None;
-    let mut seen: Vec<(&str, &str, Option<&str>, &str)> = Vec::new();
+    let axes: Vec<String> = params.iter().map(|p| param_label(p)).collect();
+    let _ = writeln!(md, "Swept one at a time, the others at baseline: {}.", axes.join(", "));
+    // Sections (analysis, mode) in the order they appear, which is the study's.
+    let mut sections: Vec<(String, Option<String>)> = Vec::new();
     for r in rows {
-        let case = (r.analysis.as_str(), r.suspension.as_str(), r.mode.as_deref(), r.metric);
-        if seen.contains(&case) {
-            continue;
+        let key = (r.analysis.clone(), r.mode.clone());
+        if !sections.contains(&key) {
+            sections.push(key);
         }
-        seen.push(case);
-        let this = (r.analysis.clone(), r.mode.clone());
-        if section.as_ref() != Some(&this) {
-            let title = match &r.mode {
-                None => r.analysis.clone(),
-                Some(m) => format!("{}, {m}", r.analysis),
-            };
-            let _ = writeln!(md, "\n## {title}\n");
-            let _ = writeln!(md, "| metric | suspension | {} | ranking |", params.join(" | "));
-            let _ = writeln!(md, "|---|---|{}---|", "---:|".repeat(params.len()));
-            section = Some(this);
-        }
-        let members: Vec<&SensitivityRow> = rows
-            .iter()
-            .filter(|o| (o.analysis.as_str(), o.suspension.as_str(), o.mode.as_deref(), o.metric) == case)
-            .collect();
-        let cells: Vec<String> = params
-            .iter()
-            .map(|p| members.iter().find(|o| o.parameter == *p).map_or("–".into(), |o| format!("{:.4e}", o.value)))
-            .collect();
-        let mut sorted = members.clone();
-        sorted.sort_by(|a, b| b.value.total_cmp(&a.value).then_with(|| a.parameter.cmp(&b.parameter)));
-        let mut ranking = String::new();
-        for (i, o) in sorted.iter().enumerate() {
-            if i > 0 {
-                ranking.push_str(if o.value == sorted[i - 1].value { " = " } else { " > " });
+    }
+    for (analysis, mode) in &sections {
+        let members: Vec<&SensitivityRow> =
+            rows.iter().filter(|r| &r.analysis == analysis && &r.mode == mode).collect();
+        let title = match mode {
+            None => analysis.clone(),
+            Some(m) => format!("{analysis}, {m}"),
+        };
+        let _ = writeln!(md, "\n## {title}\n");
+        let mut suspensions: Vec<&str> = Vec::new();
+        for r in &members {
+            if !suspensions.contains(&r.suspension.as_str()) {
+                suspensions.push(&r.suspension);
             }
-            ranking.push_str(&o.parameter);
         }
-        let _ = writeln!(md, "| {} | {} | {} | {ranking} |", r.metric, r.suspension, cells.join(" | "));
+        // A suspension none of the swept parameters acts on (S-I under hydraulic parameters)
+        // is one line, not a table of zeros.
+        let flat: Vec<&str> = suspensions
+            .iter()
+            .copied()
+            .filter(|s| members.iter().filter(|r| r.suspension == *s).all(|r| r.value == 0.0))
+            .collect();
+        let _ = writeln!(
+            md,
+            "| metric | suspension | {} | ranking |",
+            params.iter().map(|p| format!("g over {}", symbol(p))).collect::<Vec<_>>().join(" | ")
+        );
+        let _ = writeln!(md, "|---|---|{}---|", "---:|".repeat(params.len()));
+        // Metrics the section's excitation does not reach (σ_y in pure bounce) are one line too.
+        let mut zero_metrics: Vec<&'static str> = Vec::new();
+        for r in &members {
+            if !zero_metrics.contains(&r.metric)
+                && members.iter().filter(|o| o.metric == r.metric).all(|o| o.value == 0.0)
+            {
+                zero_metrics.push(r.metric);
+            }
+        }
+        let mut cases: Vec<(&'static str, &str)> = Vec::new();
+        for r in &members {
+            if !flat.contains(&r.suspension.as_str())
+                && !zero_metrics.contains(&r.metric)
+                && !cases.contains(&(r.metric, r.suspension.as_str()))
+            {
+                cases.push((r.metric, &r.suspension));
+            }
+        }
+        for (metric, susp) in &cases {
+            let of: Vec<&&SensitivityRow> =
+                members.iter().filter(|r| r.metric == *metric && r.suspension == *susp).collect();
+            let (sym, unit) =
+                schema::find_metric(metric).map_or((*metric, ""), |m| (m.symbol, schema::display_unit(m.unit)));
+            let cells: Vec<String> = params
+                .iter()
+                .map(|p| of.iter().find(|o| o.parameter == *p).map_or("–".into(), |o| sig(o.value, 4)))
+                .collect();
+            let mut sorted: Vec<&&&SensitivityRow> = of.iter().collect();
+            sorted.sort_by(|a, b| b.value.total_cmp(&a.value).then_with(|| a.parameter.cmp(&b.parameter)));
+            let mut ranking = String::new();
+            for (i, o) in sorted.iter().enumerate() {
+                if i > 0 {
+                    ranking.push_str(if o.value == sorted[i - 1].value { " = " } else { " > " });
+                }
+                ranking.push_str(&symbol(&o.parameter));
+            }
+            let _ = writeln!(
+                md,
+                "| {} (`{metric}`, {unit}) | {susp} | {} | {ranking} |",
+                md_symbol(sym),
+                cells.join(" | ")
+            );
+        }
+        if !zero_metrics.is_empty() {
+            let names: Vec<String> = zero_metrics
+                .iter()
+                .map(|m| schema::find_metric(m).map_or(m.to_string(), |x| format!("{} (`{m}`)", md_symbol(x.symbol))))
+                .collect();
+            let _ = writeln!(
+                md,
+                "\nZero for every suspension and parameter{}: {} (the excitation does not reach them).",
+                mode.as_ref().map(|m| format!(" in pure {m}")).unwrap_or_default(),
+                names.join(", ")
+            );
+        }
+        for s in &flat {
+            let why = if *s == "S-I" && params.iter().all(|p| p.starts_with("hydraulics.")) {
+                "no hydraulics: none of the swept parameters acts on it"
+            } else {
+                "it does not vary over any swept parameter"
+            };
+            let _ = writeln!(md, "\n{s}: g = 0 for every metric and parameter ({why}).");
+        }
+        let points: u64 = members.iter().map(|r| r.samples).max().unwrap_or(0);
+        let warned_all: u64 = {
+            let mut seen: Vec<(&str, &str)> = Vec::new();
+            members
+                .iter()
+                .filter(|r| {
+                    let k = (r.suspension.as_str(), r.parameter.as_str());
+                    let new = !seen.contains(&k);
+                    seen.push(k);
+                    new
+                })
+                .map(|r| r.warned)
+                .sum()
+        };
+        let dropped: u64 = members.iter().map(|r| r.dropped).max().unwrap_or(0);
+        let _ = writeln!(
+            md,
+            "\nEach g is taken over the runs of one sweep (up to {points} per axis); {warned_all} warned run(s) entered these \
+             spreads{}.",
+            if dropped > 0 {
+                format!(", and up to {dropped} failed run(s) per sweep were left out")
+            } else {
+                String::new()
+            }
+        );
     }
     md
 }
