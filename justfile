@@ -34,3 +34,10 @@ bench:
 lint:
     cargo fmt --all -- --check
     cargo clippy --workspace --all-targets
+
+# Regenerate the stored baseline the CI pipelines compare with (data/baseline): after a change
+# that moves the numbers on purpose, commit the new baseline with it.
+baseline:
+    cargo run --release -p dhis-cli -- reproduce --out target/baseline --quiet --overwrite
+    rm -rf data/baseline
+    cd target/baseline && for s in fig*; do mkdir -p ../../data/baseline/$s; cp $s/runs.parquet ../../data/baseline/$s/; if [ -f $s/sensitivity.parquet ]; then cp $s/sensitivity.parquet ../../data/baseline/$s/; fi; done
