@@ -141,6 +141,79 @@ pub enum GsaError {
         /// Factor index (0-based column).
         factor: usize,
     },
+    /// A distribution parameter lies outside its valid range (see [`crate::Distribution`]).
+    #[error("{dist} parameter `{parameter}` = {value} is invalid: expected {expected}")]
+    InvalidDistribution {
+        /// SALib's name of the distribution (`norm`, `truncnorm`, …).
+        dist: &'static str,
+        /// The parameter's name, as in the [`crate::Distribution`] variant.
+        parameter: &'static str,
+        /// The rejected value.
+        value: f64,
+        /// The valid range, in words.
+        expected: &'static str,
+    },
+    /// A distribution name that SALib 1.6.0 does not know.
+    #[error("unknown distribution `{name}`: expected one of unif, triang, norm, truncnorm, lognorm, logunif, weibull")]
+    UnknownDistribution {
+        /// The name given.
+        name: String,
+    },
+    /// A distribution was given the wrong number of parameters (SALib's `bounds` entry).
+    #[error("{dist} takes its bounds as {layout}; {actual} value(s) given")]
+    DistributionArity {
+        /// SALib's name of the distribution.
+        dist: &'static str,
+        /// The expected layout, e.g. `[lower, upper, mean, std]`.
+        layout: &'static str,
+        /// Number of values given.
+        actual: usize,
+    },
+    /// A unit-cube coordinate outside [0, 1], or one that an unbounded distribution maps to ±∞
+    /// (u = 0 or 1 under `norm`, u = 1 under `lognorm` or `weibull`).
+    #[error(
+        "row {row}, factor {factor}: u = {u} has no finite value under {dist}; coordinates must lie in [0, 1], \
+         and strictly inside it for an unbounded distribution"
+    )]
+    UnboundedSample {
+        /// Row of the design.
+        row: usize,
+        /// Factor (0-based column).
+        factor: usize,
+        /// The unit-cube coordinate.
+        u: f64,
+        /// SALib's name of the factor's distribution.
+        dist: &'static str,
+    },
+    /// RBD-FAST was asked for more harmonics than the sample supports.
+    #[error(
+        "RBD-FAST with M = {m} harmonics needs 2M < N/2 (the bootstrap resamples N/2 rows); N = {rows} allows M ≤ {max}"
+    )]
+    TooManyHarmonics {
+        /// The interference parameter M requested.
+        m: usize,
+        /// Number of rows N.
+        rows: usize,
+        /// Largest M the sample allows.
+        max: usize,
+    },
+    /// An input column is constant, so no sensitivity to it can be estimated from given data.
+    #[error("input factor {factor} is constant over all rows")]
+    ConstantInput {
+        /// Factor (0-based column).
+        factor: usize,
+    },
+    /// The delta method's balanced (or step) resampling found only one populated bin.
+    #[error(
+        "factor {factor}: only one bin of the {mode} resampling remains after merging sparse bins; \
+         the input is too concentrated for the delta method"
+    )]
+    InsufficientSpread {
+        /// Factor (0-based column).
+        factor: usize,
+        /// The resampling mode, `balanced` or `step`.
+        mode: &'static str,
+    },
 }
 
 /// Builds [`GsaError::InvalidArgument`].

@@ -89,6 +89,78 @@ impl Xoshiro256StarStar {
     }
 }
 
+/// MT19937 (Matsumoto & Nishimura 1998) as numpy's legacy `RandomState` uses it: the 32-bit
+/// Mersenne Twister seeded by `init_genrand`, i.e. `numpy.random.seed(seed)`.
+///
+/// Only [`crate::delta_analyze`] draws from it, to reproduce the resampling stream of SALib's
+/// `delta.analyze(..., seed=seed)`, whose point estimates are themselves averages over random
+/// resamples drawn from numpy's global generator.
+#[derive(Debug, Clone)]
+pub struct Mt19937 {
+    state: Box<[u32; 624]>,
+    pos: usize,
+}
+
+impl Mt19937 {
+    /// The state `numpy.random.seed(seed)` sets (Knuth's multiplier 1812433253).
+    pub fn new(seed: u32) -> Self {
+        let mut state = Box::new([0u32; 624]);
+        state[0] = seed;
+        for i in 1..624 {
+            let prev = state[i - 1];
+            state[i] = 1_812_433_253u32.wrapping_mul(prev ^ (prev >> 30)).wrapping_add(i as u32);
+        }
+        Self { state, pos: 624 }
+    }
+
+    fn twist(&mut self) {
+        let mt = &mut self.state;
+        for i in 0..624 {
+            let y = (mt[i] & 0x8000_0000) | (mt[(i + 1) % 624] & 0x7fff_ffff);
+            let mag = if y & 1 == 1 { 0x9908_b0df } else { 0 };
+            mt[i] = mt[(i + 397) % 624] ^ (y >> 1) ^ mag;
+        }
+        self.pos = 0;
+    }
+
+    /// Next tempered 32-bit output (`genrand_int32`).
+    pub fn next_u32(&mut self) -> u32 {
+        if self.pos >= 624 {
+            self.twist();
+        }
+        let mut y = self.state[self.pos];
+        self.pos += 1;
+        y ^= y >> 11;
+        y ^= (y << 7) & 0x9d2c_5680;
+        y ^= (y << 15) & 0xefc6_0000;
+        y ^ (y >> 18)
+    }
+
+    /// Uniform integer in `0..n` as numpy's legacy `RandomState.randint(n)` (and
+    /// `choice(n)`) draws it for `n ≤ 2^32`: masked rejection sampling on 32-bit outputs,
+    /// with the mask the smallest `2^k − 1 ≥ n − 1`.
+    ///
+    /// # Panics
+    /// If `n == 0` or `n > 2^32`.
+    pub fn randint(&mut self, n: u64) -> u64 {
+        assert!(n > 0 && n <= 1 << 32, "randint({n}) is outside 1..=2^32");
+        let rng = (n - 1) as u32;
+        if rng == 0 {
+            return 0;
+        }
+        if rng == u32::MAX {
+            return u64::from(self.next_u32());
+        }
+        let mask = u32::MAX >> rng.leading_zeros();
+        loop {
+            let v = self.next_u32() & mask;
+            if v <= rng {
+                return u64::from(v);
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -160,6 +232,29 @@ mod tests {
             sum += u;
         }
         assert!((sum / 10_000.0 - 0.5).abs() < 0.01);
+    }
+
+    #[test]
+    fn mt19937_matches_the_reference_and_numpy() {
+        // First outputs of mt19937ar.c's init_genrand(5489), the generator's default seed.
+        let mut mt = Mt19937::new(5489);
+        for e in [3499211612u32, 581869302, 3890346734, 3586334585, 545404204] {
+            assert_eq!(mt.next_u32(), e);
+        }
+        // numpy.random.seed(seed); numpy.random.randint(high, size=len(draws)), numpy 2.4.6, as
+        // written by tests/python/make_gsa_references.py.
+        const TABLE: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/numpy_legacy_randint.csv"));
+        let mut checked = 0;
+        for line in TABLE.lines().filter(|l| !l.starts_with('#') && !l.starts_with("seed")) {
+            let f: Vec<&str> = line.split(',').collect();
+            let (seed, high): (u32, u64) = (f[0].parse().unwrap(), f[1].parse().unwrap());
+            let mut mt = Mt19937::new(seed);
+            for (k, want) in f[2].split(' ').enumerate() {
+                assert_eq!(mt.randint(high), want.parse::<u64>().unwrap(), "seed {seed}, high {high}, draw {k}");
+            }
+            checked += 1;
+        }
+        assert!(checked >= 6);
     }
 
     #[test]

@@ -8,17 +8,19 @@ use crate::sequence::{SOBOL_MAX_DIMS, SobolSequence};
 
 /// What a Saltelli design row is, within its base sample.
 ///
-/// The factor index held by `AB` and `BA` is **0-based** (the column that was swapped); the
-/// display name is **1-based** as in Saltelli et al. (2010): `AB(0)` displays as `AB_1`.
+/// The index held by `AB` and `BA` is **0-based**: the factor whose column was swapped, or in a
+/// grouped design ([`saltelli_groups`]) the group whose columns were all swapped. The display
+/// name is **1-based** as in Saltelli et al. (2010): `AB(0)` displays as `AB_1`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Role {
     /// Row of matrix A.
     A,
     /// Row of matrix B.
     B,
-    /// Row of A with the given factor's column taken from B.
+    /// Row of A with the given factor's (or group's) columns taken from B.
     AB(usize),
-    /// Row of B with the given factor's column taken from A (second-order designs only).
+    /// Row of B with the given factor's (or group's) columns taken from A (second-order designs
+    /// only).
     BA(usize),
 }
 
@@ -45,7 +47,8 @@ pub struct SaltelliRow {
 /// A Saltelli design on [0, 1)^d: the points to evaluate and what each row is.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SaltelliDesign {
-    /// One row per model run, `n · (d + 2)` rows, or `n · (2d + 2)` with second order.
+    /// One row per model run, `n · (k + 2)` rows, or `n · (2k + 2)` with second order, where
+    /// `k` = [`SaltelliDesign::effects`] (the number of factors, or of groups).
     pub points: Matrix,
     /// Identity of each row of `points`.
     pub rows: Vec<SaltelliRow>,
@@ -57,6 +60,87 @@ pub struct SaltelliDesign {
     pub second_order: bool,
     /// Sobol points skipped before the first base sample (see [`saltelli_skip`]).
     pub skip: u64,
+    /// The factor groups of a grouped design ([`saltelli_groups`]); `None` for one effect per
+    /// factor ([`saltelli`]).
+    pub groups: Option<Groups>,
+}
+
+impl SaltelliDesign {
+    /// Number of effects the design estimates: its groups, or its factors if ungrouped. This is
+    /// the `d` to pass to [`crate::sobol_analyze`], [`crate::sobol_retain`] and
+    /// [`rows_per_base`] for this design.
+    pub fn effects(&self) -> usize {
+        self.groups.as_ref().map_or(self.d, Groups::count)
+    }
+}
+
+/// A partition of the factors into groups, SALib's `problem["groups"]`.
+///
+/// Built from one label per factor; groups are numbered in order of first appearance, as
+/// SALib's `compute_groups_matrix` numbers them (`pandas.unique`): labels `["b", "a", "b"]`
+/// give group 0 = `b` = {0, 2} and group 1 = `a` = {1}. Grouped Sobol indices are then
+/// estimated per group: S1 of a group is the closed first-order index of its factors together,
+/// ST its total index.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct Groups {
+    names: Vec<String>,
+    of_factor: Vec<usize>,
+}
+
+impl Groups {
+    /// Groups from one label per factor (`labels[j]` names factor `j`'s group).
+    ///
+    /// # Errors
+    /// [`GsaError::InvalidArgument`] (`groups`) for fewer than 2 distinct labels: SALib's
+    /// sampler ignores a single group (and so makes a design per factor), while its analysis
+    /// would treat it as one, so a single group has no consistent meaning.
+    pub fn from_labels<S: AsRef<str>>(labels: &[S]) -> Result<Self, GsaError> {
+        let mut names: Vec<String> = Vec::new();
+        let mut of_factor = Vec::with_capacity(labels.len());
+        for label in labels {
+            let label = label.as_ref();
+            let g = match names.iter().position(|n| n == label) {
+                Some(g) => g,
+                None => {
+                    names.push(label.to_owned());
+                    names.len() - 1
+                }
+            };
+            of_factor.push(g);
+        }
+        if names.len() < 2 {
+            return Err(invalid("groups", names.len(), "at least 2 distinct group labels"));
+        }
+        Ok(Self { names, of_factor })
+    }
+
+    /// Number of groups.
+    pub fn count(&self) -> usize {
+        self.names.len()
+    }
+
+    /// Number of factors.
+    pub fn factors(&self) -> usize {
+        self.of_factor.len()
+    }
+
+    /// Group labels, in group order (first appearance).
+    pub fn names(&self) -> &[String] {
+        &self.names
+    }
+
+    /// The group (0-based) of factor `factor`.
+    ///
+    /// # Panics
+    /// If `factor >= self.factors()`.
+    pub fn group_of(&self, factor: usize) -> usize {
+        self.of_factor[factor]
+    }
+
+    /// The factors (0-based, ascending) of group `group`; empty for an out-of-range group.
+    pub fn members(&self, group: usize) -> Vec<usize> {
+        self.of_factor.iter().enumerate().filter(|&(_, &g)| g == group).map(|(j, _)| j).collect()
+    }
 }
 
 /// Largest number of factors a Saltelli design supports: its base sequence has `2d` dimensions.
@@ -85,15 +169,45 @@ pub fn saltelli_skip(n: usize) -> u64 {
 /// coordinates and B the last `d`. Rows are grouped by base sample exactly as SALib orders them:
 /// `A_i, AB_i^1 … AB_i^d, [BA_i^1 … BA_i^d if second_order], B_i`. Use a power of two for `n`.
 pub fn saltelli(n: usize, d: usize, second_order: bool) -> Result<SaltelliDesign, GsaError> {
-    if n == 0 {
-        return Err(invalid("n", n, "at least 1 (a power of two for Sobol balance)"));
-    }
     if d == 0 || d > SALTELLI_MAX_FACTORS {
         return Err(invalid("d", d, "1..=128 (the base sequence has 2d ≤ 256 dimensions)"));
     }
+    let of_factor: Vec<usize> = (0..d).collect();
+    build(n, &of_factor, d, second_order, None)
+}
+
+/// Grouped Saltelli design with `n` base samples of `groups.factors()` factors: SALib's
+/// `sobol.sample` for a problem with `groups`.
+///
+/// As [`saltelli`], with one `AB` (and `BA`) row per **group** instead of per factor: `AB_g`
+/// is row A with the columns of every factor of group `g` taken from B. Rows per base sample:
+/// `A, AB_1 … AB_G, [BA_1 … BA_G], B` (G = `groups.count()`), and the base sequence still has
+/// `2d` dimensions for the `d` factors. Equal to `SALib.sample.sobol.sample(problem, n,
+/// calc_second_order=…, scramble=False, skip_values=saltelli_skip(n))` with `problem["groups"]`
+/// the labels of `groups`. Analyse it with [`crate::sobol_analyze`] and `d = groups.count()`.
+pub fn saltelli_groups(n: usize, groups: &Groups, second_order: bool) -> Result<SaltelliDesign, GsaError> {
+    let d = groups.factors();
+    if d > SALTELLI_MAX_FACTORS {
+        return Err(invalid("groups", d, "at most 128 factors (the base sequence has 2d ≤ 256 dimensions)"));
+    }
+    build(n, &groups.of_factor, groups.count(), second_order, Some(groups.clone()))
+}
+
+/// The design of `of_factor.len()` factors where factor `j` belongs to effect `of_factor[j]`.
+fn build(
+    n: usize,
+    of_factor: &[usize],
+    effects: usize,
+    second_order: bool,
+    groups: Option<Groups>,
+) -> Result<SaltelliDesign, GsaError> {
+    if n == 0 {
+        return Err(invalid("n", n, "at least 1 (a power of two for Sobol balance)"));
+    }
+    let d = of_factor.len();
     let skip = saltelli_skip(n);
     let base = SobolSequence::new(2 * d)?.points(skip, n)?;
-    let block = rows_per_base(d, second_order);
+    let block = rows_per_base(effects, second_order);
     let mut points = Matrix::zeros(n * block, d);
     let mut rows = Vec::with_capacity(n * block);
     for i in 0..n {
@@ -102,24 +216,28 @@ pub fn saltelli(n: usize, d: usize, second_order: bool) -> Result<SaltelliDesign
         let mut push = |role: Role, values: &[f64], swap: Option<(usize, &[f64])>| {
             let row = points.row_mut(r);
             row.copy_from_slice(values);
-            if let Some((j, other)) = swap {
-                row[j] = other[j];
+            if let Some((g, other)) = swap {
+                for (j, x) in row.iter_mut().enumerate() {
+                    if of_factor[j] == g {
+                        *x = other[j];
+                    }
+                }
             }
             rows.push(SaltelliRow { base: i, role });
             r += 1;
         };
         push(Role::A, a, None);
-        for j in 0..d {
-            push(Role::AB(j), a, Some((j, b)));
+        for g in 0..effects {
+            push(Role::AB(g), a, Some((g, b)));
         }
         if second_order {
-            for j in 0..d {
-                push(Role::BA(j), b, Some((j, a)));
+            for g in 0..effects {
+                push(Role::BA(g), b, Some((g, a)));
             }
         }
         push(Role::B, b, None);
     }
-    Ok(SaltelliDesign { points, rows, n, d, second_order, skip })
+    Ok(SaltelliDesign { points, rows, n, d, second_order, skip, groups })
 }
 
 #[cfg(test)]
@@ -158,6 +276,33 @@ mod tests {
         assert_eq!(saltelli_skip(17), 32);
         assert_eq!(saltelli_skip(1024), 1024);
         assert_eq!(saltelli(1000, 2, false).unwrap().skip, 1024);
+    }
+
+    #[test]
+    fn grouped_rows_swap_whole_groups() {
+        let groups = Groups::from_labels(&["b", "a", "b", "c"]).unwrap();
+        assert_eq!((groups.count(), groups.factors()), (3, 4));
+        assert_eq!(groups.names(), ["b", "a", "c"]);
+        assert_eq!((groups.group_of(2), groups.members(0)), (0, vec![0, 2]));
+        let s = saltelli_groups(4, &groups, true).unwrap();
+        assert_eq!(s.effects(), 3);
+        assert_eq!(s.points.rows(), 4 * rows_per_base(3, true));
+        let base = SobolSequence::new(8).unwrap().points(16, 4).unwrap();
+        for (r, row) in s.rows.iter().enumerate() {
+            let (a, b) = base.row(row.base).split_at(4);
+            let want: Vec<f64> = match row.role {
+                Role::A => a.to_vec(),
+                Role::B => b.to_vec(),
+                Role::AB(g) => (0..4).map(|k| if groups.group_of(k) == g { b[k] } else { a[k] }).collect(),
+                Role::BA(g) => (0..4).map(|k| if groups.group_of(k) == g { a[k] } else { b[k] }).collect(),
+            };
+            assert_eq!(s.points.row(r), want.as_slice(), "row {r} {}", row.role);
+        }
+        // One group per factor, in factor order, is the ungrouped design.
+        let singletons = Groups::from_labels(&["x", "y", "z"]).unwrap();
+        assert_eq!(saltelli_groups(8, &singletons, false).unwrap().points, saltelli(8, 3, false).unwrap().points);
+        assert!(matches!(Groups::from_labels(&["g", "g"]), Err(GsaError::InvalidArgument { name: "groups", .. })));
+        assert!(matches!(Groups::from_labels::<&str>(&[]), Err(GsaError::InvalidArgument { name: "groups", .. })));
     }
 
     #[test]

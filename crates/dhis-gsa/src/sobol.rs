@@ -45,6 +45,10 @@ impl SobolIndices {
 /// sample, `A, AB_1 … AB_d, [BA_1 … BA_d], B`. Blocks of failed base samples may be removed
 /// beforehand ([`crate::sobol_retain`]); any number `n ≥ 2` of whole blocks is accepted.
 ///
+/// For a grouped design ([`crate::saltelli_groups`]) pass `d` = the number of groups
+/// ([`crate::SaltelliDesign::effects`]): S1, ST and S2 are then per group (S2 per pair of
+/// groups), in group order, exactly as `SALib.analyze.sobol.analyze` with `problem["groups"]`.
+///
 /// Replicates SALib 1.6 `sobol.analyze` point estimates:
 /// * `y` is first standardised over all its rows, `y ← (y − mean) / std` (ddof = 0);
 /// * V = population variance (ddof = 0) of the concatenation `[f(A); f(B)]`;
