@@ -332,3 +332,29 @@ fn categorical_columns_are_dictionaries_and_integers_int64() {
         assert_eq!(s.field_with_name(c).unwrap().data_type(), &DataType::Int64, "{c}");
     }
 }
+
+/// Guards that a study run in memory (the Python package's path) gives exactly the rows,
+/// metadata and summaries `dhis run` writes to disk.
+#[test]
+fn a_study_run_in_memory_equals_the_files_dhis_run_writes() {
+    let dir = scratch("study_in_memory");
+    let study = runner_study(&dir);
+    let target = dir.join("files");
+    assert!(run(&study, &target, &[], &[]).status.success());
+    let study = Study::load(&study).unwrap();
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let mem = dhis_study::run_in_memory(&study, &stop, &dhis_study::Silent).unwrap();
+    let runs = target.join("runs.parquet");
+    let (schema, batches) = dhis_study::io::batches(&runs).unwrap();
+    let on_disk: Vec<RecordBatch> = batches.map(Result::unwrap).collect();
+    let on_disk = arrow::compute::concat_batches(&schema, &on_disk).unwrap();
+    assert_eq!(mem.runs.num_rows(), on_disk.num_rows());
+    for (i, f) in schema.fields().iter().enumerate() {
+        let (a, b) = (mem.runs.column(i), on_disk.column(i));
+        let (a, b) = (arrow::compute::cast(a, f.data_type()).unwrap(), arrow::compute::cast(b, f.data_type()).unwrap());
+        assert!(a.to_data() == b.to_data() || format!("{a:?}") == format!("{b:?}"), "column {} differs", f.name());
+    }
+    assert_eq!(mem.runs.schema().metadata()[key::STUDY_HASH], schema.metadata()[key::STUDY_HASH]);
+    let md = fs::read_to_string(target.join("sensitivity.md")).unwrap();
+    assert_eq!(mem.markdown.as_deref(), Some(md.as_str()));
+}

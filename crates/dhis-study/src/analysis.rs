@@ -105,6 +105,19 @@ pub fn write_summaries(study: &Study, dir: &Path) -> Result<Option<Analyzed>, An
     Ok(None)
 }
 
+/// The sensitivity summaries of a study computed from its rows in memory: the rows of
+/// sensitivity.parquet and the text of sensitivity.md, or `None` for designs without one.
+pub fn summaries_of(study: &Study, f: &io::Frame) -> Result<Option<(Vec<SensitivityRow>, String)>, AnalysisError> {
+    if let Some(spec) = crate::sensitivity::OatSpec::of(study) {
+        return Ok(Some(crate::sensitivity::summarize(&spec, crate::sensitivity::spreads_of(f)?)));
+    }
+    if let Some(spec) = crate::gsa::GsaSpec::of(study) {
+        let (rows, md, _) = crate::gsa::summarize(&spec, f)?;
+        return Ok(Some((rows, md)));
+    }
+    Ok(None)
+}
+
 /// Checks that `runs` holds as many rows as its study says (`dhis.rows`).
 pub fn check_complete(runs: &Path) -> Result<std::collections::BTreeMap<String, String>, AnalysisError> {
     let (meta, found) = io::read_footer(runs)?;

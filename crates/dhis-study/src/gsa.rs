@@ -102,12 +102,17 @@ pub struct GsaSummary {
 
 /// The rows of runs.parquet grouped by (suspension, analysis, mode) in the order they first
 /// appear, which is the study's order.
-fn read_groups(spec: &GsaSpec, runs: &Path) -> Result<Vec<Rows>, AnalysisError> {
-    let metrics: Vec<&'static str> = schema::metrics().map(|m| m.name).collect();
+/// The columns the analysis reads.
+fn columns(spec: &GsaSpec) -> Vec<&str> {
     let mut names: Vec<&str> = vec![col::RUN, col::SUSPENSION, col::ANALYSIS, col::MODE, col::STATUS];
     names.extend(spec.factors.iter().map(|f| f.name.as_str()));
-    names.extend(metrics.iter().copied());
-    let f = Frame::read(runs, Some(&names))?;
+    names.extend(schema::metrics().map(|m| m.name));
+    names
+}
+
+fn read_groups(spec: &GsaSpec, f: &Frame) -> Result<Vec<Rows>, AnalysisError> {
+    let runs = f.path.as_path();
+    let metrics: Vec<&'static str> = schema::metrics().map(|m| m.name).collect();
     let (run, susp, analysis, mode, status) =
         (f.int(col::RUN)?, f.text(col::SUSPENSION)?, f.text(col::ANALYSIS)?, f.text(col::MODE)?, f.text(col::STATUS)?);
     let factors: Vec<&[Option<f64>]> = spec.factors.iter().map(|x| f.float(&x.name)).collect::<Result<_, _>>()?;
@@ -156,7 +161,15 @@ fn read_groups(spec: &GsaSpec, runs: &Path) -> Result<Vec<Rows>, AnalysisError> 
 /// Computes the indices of every metric, suspension, analysis and mode of a Sobol or Morris
 /// `runs.parquet` and writes `sensitivity.parquet` and `sensitivity.md` into `out`.
 pub fn write(spec: &GsaSpec, runs: &Path, out: &Path, study_json: &str) -> Result<GsaSummary, AnalysisError> {
-    let groups = read_groups(spec, runs)?;
+    let f = Frame::read(runs, Some(&columns(spec)))?;
+    let (rows, md, summary) = summarize(spec, &f)?;
+    write_sensitivity(&spec.study, study_json, &rows, &md, out)?;
+    Ok(summary)
+}
+
+/// The index rows, their Markdown and what was done, from rows read or held in memory.
+pub fn summarize(spec: &GsaSpec, f: &Frame) -> Result<(Vec<SensitivityRow>, String, GsaSummary), AnalysisError> {
+    let groups = read_groups(spec, f)?;
     let d = spec.factors.len();
     let policy = match spec.settings.failed {
         FailedRuns::Fail => FailurePolicy::Fail,
@@ -304,8 +317,7 @@ pub fn write(spec: &GsaSpec, runs: &Path, out: &Path, study_json: &str) -> Resul
     // 1 = most influential: by value, by |value| for μ (its sign only says the direction).
     rank_rows(&mut rows, |r| if r.statistic == "mu" { r.value.abs() } else { r.value });
     let md = markdown(spec, &rows, &notes);
-    write_sensitivity(&spec.study, study_json, &rows, &md, out)?;
-    Ok(summary)
+    Ok((rows, md, summary))
 }
 
 fn markdown(spec: &GsaSpec, rows: &[SensitivityRow], notes: &[String]) -> String {

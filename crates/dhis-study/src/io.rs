@@ -445,6 +445,26 @@ impl Frame {
         Ok(Self { path: path.to_path_buf(), metadata, rows, columns })
     }
 
+    /// The named columns of record batches held in memory (named `label` in errors).
+    pub fn from_batches(
+        label: &str,
+        metadata: BTreeMap<String, String>,
+        batches: &[RecordBatch],
+    ) -> Result<Self, FileError> {
+        let path = PathBuf::from(label);
+        let mut columns: HashMap<String, Values> = HashMap::new();
+        let mut rows = 0;
+        for batch in batches {
+            rows += batch.num_rows();
+            for (field, array) in batch.schema().fields().iter().zip(batch.columns()) {
+                let Some(empty) = empty_for(field.data_type()) else { continue };
+                let values = columns.entry(field.name().clone()).or_insert(empty);
+                append(values, array.as_ref(), &path, field.name())?;
+            }
+        }
+        Ok(Self { path, metadata, rows, columns })
+    }
+
     /// Number of rows.
     pub fn len(&self) -> usize {
         self.rows

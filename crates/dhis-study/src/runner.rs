@@ -712,6 +712,88 @@ pub fn run_study(study: &Study, opts: &RunOptions<'_>, progress: &dyn Progress) 
     Ok(summary)
 }
 
+/// What [`run_in_memory`] computed.
+#[derive(Debug)]
+pub struct InMemory {
+    /// runs.parquet's rows as one record batch (its schema carries the file metadata).
+    pub runs: arrow::record_batch::RecordBatch,
+    /// timeseries.parquet's rows when the study keeps them.
+    pub timeseries: Option<arrow::record_batch::RecordBatch>,
+    /// sensitivity.parquet's rows for designs that have a summary.
+    pub sensitivity: Option<arrow::record_batch::RecordBatch>,
+    /// sensitivity.md.
+    pub markdown: Option<String>,
+    /// Row counts.
+    pub summary: Summary,
+}
+
+/// The rows (and kept time series) of every design point of `study`, computed in memory in the
+/// chunks a run uses, in run order, checking `stop` between chunks. Nothing touches the disk.
+pub fn run_rows(
+    study: &Study,
+    stop: &AtomicBool,
+    progress: &dyn Progress,
+) -> Result<(Vec<RunRow>, Vec<Series>), RunError> {
+    let m = manifest(study);
+    let grid = RideGrid::new(&study.ride, study.params.speed_m_s()).ok();
+    let params: Vec<Parameter> = schema::parameter_columns().collect();
+    progress.start(m.points as u64);
+    let (mut rows, mut series) = (Vec::new(), Vec::new());
+    for c in 0..m.chunks {
+        if stop.load(Ordering::Relaxed) {
+            progress.finish();
+            return Err(RunError::Interrupted { done: c, total: m.chunks });
+        }
+        let range = m.chunk_range(c);
+        let n = range.len() as u64;
+        let results: Vec<(Vec<RunRow>, Vec<Series>)> =
+            range.into_par_iter().map(|i| guarded_point(study, &params, i, grid.as_ref())).collect();
+        for (r, s) in results {
+            rows.extend(r);
+            series.extend(s);
+        }
+        progress.advance(n);
+    }
+    progress.finish();
+    Ok((rows, series))
+}
+
+/// Runs `study` entirely in memory: the batches of runs.parquet (and timeseries.parquet) with
+/// their final metadata, and the sensitivity summaries, exactly as `dhis run` writes them.
+pub fn run_in_memory(study: &Study, stop: &AtomicBool, progress: &dyn Progress) -> Result<InMemory, RunError> {
+    let (rows, series) = run_rows(study, stop, progress)?;
+    let mut summary =
+        Summary { chunks: manifest(study).chunks, computed_chunks: manifest(study).chunks, ..Summary::default() };
+    for r in &rows {
+        summary.count(r.status);
+    }
+    let meta = study_metadata(study, schema::runs(), Some(rows.len() as u64));
+    let runs = runs_batch(&study.name, &rows, &meta)?;
+    let timeseries = if study.timeseries {
+        Some(timeseries_batch(&study.name, &series, &study_metadata(study, schema::timeseries(), None))?)
+    } else {
+        None
+    };
+    let frame = Frame::from_batches("runs (in memory)", meta.into_iter().collect(), std::slice::from_ref(&runs))?;
+    let (sensitivity, markdown) = match analysis::summaries_of(study, &frame) {
+        Ok(Some((srows, md))) => {
+            let json = study.canonical_json();
+            let smeta = io::metadata(
+                schema::sensitivity(),
+                &[(key::STUDY, json.clone()), (key::STUDY_HASH, crate::content_hash(&json))],
+            );
+            (Some(crate::records::sensitivity_batch(&study.name, &srows, &smeta)?), Some(md))
+        }
+        Ok(None) => (None, None),
+        Err(e @ AnalysisError::Estimate { source: dhis_gsa::GsaError::FailedRuns { .. }, .. }) => {
+            summary.summaries_refused = Some(e.to_string());
+            (None, None)
+        }
+        Err(e) => return Err(e.into()),
+    };
+    Ok(InMemory { runs, timeseries, sensitivity, markdown, summary })
+}
+
 /// Removes a parts folder but the shard locks other tasks may hold.
 fn clear_parts(parts: &Path) -> Result<(), FileError> {
     let Ok(entries) = fs::read_dir(parts) else { return Ok(()) };

@@ -39,10 +39,14 @@ pub type Key = (String, String, Option<String>, &'static str, String);
 /// g(x) of every metric over every axis of a one-at-a-time `runs.parquet`, skipping failed
 /// runs and null metrics, keyed in the order the keys first appear (the study's order).
 pub fn spreads(runs: &Path) -> Result<Vec<(Key, Spread)>, FileError> {
-    let metrics: Vec<&'static str> = schema::metrics().map(|m| m.name).collect();
     let mut names = vec![col::SUSPENSION, col::ANALYSIS, col::MODE, col::AXIS, col::STATUS];
-    names.extend(metrics.iter().copied());
-    let f = Frame::read(runs, Some(&names))?;
+    names.extend(schema::metrics().map(|m| m.name));
+    spreads_of(&Frame::read(runs, Some(&names))?)
+}
+
+/// [`spreads`] of rows already in memory.
+pub fn spreads_of(f: &Frame) -> Result<Vec<(Key, Spread)>, FileError> {
+    let metrics: Vec<&'static str> = schema::metrics().map(|m| m.name).collect();
     let (susp, analysis, mode, axis, status) = (
         f.text(col::SUSPENSION)?,
         f.text(col::ANALYSIS)?,
@@ -127,7 +131,13 @@ impl OatSpec {
 
 /// Writes `sensitivity.parquet` and `sensitivity.md` into `out` from a one-at-a-time `runs`.
 pub fn write(spec: &OatSpec, runs: &Path, out: &Path, study_json: &str) -> Result<(), AnalysisError> {
-    let spreads = spreads(runs)?;
+    let (rows, md) = summarize(spec, spreads(runs)?);
+    write_sensitivity(&spec.name, study_json, &rows, &md, out)?;
+    Ok(())
+}
+
+/// The g(x) rows and their Markdown from the spreads of a one-at-a-time study.
+pub fn summarize(spec: &OatSpec, spreads: Vec<(Key, Spread)>) -> (Vec<SensitivityRow>, String) {
     let mut rows: Vec<SensitivityRow> = spreads
         .iter()
         .map(|((susp, analysis, mode, metric, parameter), s)| SensitivityRow {
@@ -155,8 +165,7 @@ pub fn write(spec: &OatSpec, runs: &Path, out: &Path, study_json: &str) -> Resul
     // ranks all 1).
     rank_rows(&mut rows, |r| r.value);
     let md = markdown(spec, &rows);
-    write_sensitivity(&spec.name, study_json, &rows, &md, out)?;
-    Ok(())
+    (rows, md)
 }
 
 fn markdown(spec: &OatSpec, rows: &[SensitivityRow]) -> String {

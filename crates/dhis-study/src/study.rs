@@ -451,6 +451,14 @@ impl Study {
         Setup { params: self.params.clone(), manoeuvre: self.manoeuvre.clone() }
     }
 
+    /// This study with its design replaced by explicit points: `names` are registered
+    /// parameter names and `rows` one value per name each. Rows are not validated here: a row
+    /// outside a range becomes that point's failed rows with the reason, as in any study.
+    pub fn with_points(&self, names: &[&str], rows: Vec<Vec<f64>>) -> Result<Study, SetupError> {
+        let columns = names.iter().map(|n| registry::find(n).map(|p| p.name())).collect::<Result<Vec<_>, _>>()?;
+        Ok(Study { design: Design::Points { columns, rows }, ..self.clone() })
+    }
+
     /// Whether failed runs are expected: `[sensitivity] failed = "drop"` estimates from the rest.
     /// Otherwise a failed run makes `dhis run` exit with its own status (3).
     pub fn failures_allowed(&self) -> bool {
