@@ -92,9 +92,7 @@ pub fn analyze(c: &crate::args::AnalyzeArgs) -> Result<(), Failure> {
     let _lock = dhis_study::lock::lock_folder(dir, dhis_study::lock::Mode::Exclusive, "dhis analyze")
         .map_err(|e| Failure::Usage(e.into()))?;
     let analyzed = dhis_study::analyze(dir).map_err(|e| match &e {
-        dhis_study::AnalysisError::Estimate { source: dhis_gsa_failed, .. } if is_failed_runs(dhis_gsa_failed) => {
-            Failure::RunsFailed(e.into())
-        }
+        _ if e.is_failed_runs() => Failure::RunsFailed(e.into()),
         dhis_study::AnalysisError::Incomplete { .. } | dhis_study::AnalysisError::NoMetadata { .. } => {
             Failure::Usage(e.into())
         }
@@ -128,10 +126,6 @@ pub fn analyze(c: &crate::args::AnalyzeArgs) -> Result<(), Failure> {
         ),
     }
     Ok(())
-}
-
-fn is_failed_runs(e: &dhis_gsa::GsaError) -> bool {
-    matches!(e, dhis_gsa::GsaError::FailedRuns { .. })
 }
 
 /// The closing line of a study: rows ok / warned / failed, chunks, wall time, where.

@@ -77,10 +77,17 @@ pub enum AnalysisError {
         /// Metric, suspension, analysis, mode.
         what: String,
         /// The estimator's error.
-        source: GsaError,
+        source: Box<GsaError>,
         /// How to proceed.
         hint: &'static str,
     },
+}
+
+impl AnalysisError {
+    /// Whether failed runs (under `failed = "fail"`) kept the estimate from being made.
+    pub fn is_failed_runs(&self) -> bool {
+        matches!(self, AnalysisError::Estimate { source, .. } if matches!(**source, GsaError::FailedRuns { .. }))
+    }
 }
 
 /// What `dhis analyze` recomputed.

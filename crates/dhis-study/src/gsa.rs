@@ -196,7 +196,7 @@ pub fn summarize(spec: &GsaSpec, f: &Frame) -> Result<(Vec<SensitivityRow>, Stri
                 AnalysisError::Estimate {
                     study: spec.study.clone(),
                     what: format!("factor columns of {} {}", group.0, group.1),
-                    source: e,
+                    source: Box::new(e),
                     hint: "",
                 }
             })?),
@@ -222,7 +222,7 @@ pub fn summarize(spec: &GsaSpec, f: &Frame) -> Result<(Vec<SensitivityRow>, Stri
                 } else {
                     ""
                 };
-                AnalysisError::Estimate { study: spec.study.clone(), what: what.clone(), source: e, hint }
+                AnalysisError::Estimate { study: spec.study.clone(), what: what.clone(), source: Box::new(e), hint }
             };
             let warned_in = |dropped: &[usize]| {
                 data.status

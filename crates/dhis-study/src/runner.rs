@@ -785,7 +785,7 @@ pub fn run_in_memory(study: &Study, stop: &AtomicBool, progress: &dyn Progress) 
             (Some(crate::records::sensitivity_batch(&study.name, &srows, &smeta)?), Some(md))
         }
         Ok(None) => (None, None),
-        Err(e @ AnalysisError::Estimate { source: dhis_gsa::GsaError::FailedRuns { .. }, .. }) => {
+        Err(e) if e.is_failed_runs() => {
             summary.summaries_refused = Some(e.to_string());
             (None, None)
         }
@@ -929,7 +929,7 @@ pub fn assemble(study: &Study, dirs: &[PathBuf], out: &Path) -> Result<Summary, 
     match analysis::write_summaries(study, out) {
         Ok(_) => {}
         // Failed runs under failed = "fail": the rows are written, the summaries are not.
-        Err(e @ AnalysisError::Estimate { source: dhis_gsa::GsaError::FailedRuns { .. }, .. }) => {
+        Err(e) if e.is_failed_runs() => {
             for f in ["sensitivity.parquet", "sensitivity.md"] {
                 let _ = fs::remove_file(out.join(f));
             }
