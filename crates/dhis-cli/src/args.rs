@@ -53,12 +53,14 @@ pub enum Command {
     /// for example after `dhis merge`. The design, factors and estimation settings are those
     /// recorded in the metadata of runs.parquet.
     Analyze(AnalyzeArgs),
-    /// Draw the paper's Figures 5–13 and write report.md and report.html.
+    /// Draw the figures of a results folder and write report.md and report.html.
     ///
-    /// Reads a `dhis reproduce` folder and writes, by default into RESULTS_DIR/report, one file
-    /// per figure and format, report.md (figures, g(x) tables with the parameter ranking, the
-    /// claims table) and the same as one self-contained report.html (figures embedded), ready
-    /// to publish as a CI artifact.
+    /// Reads a `dhis reproduce` folder (the paper's Figures 5–13, g(x) tables with the
+    /// parameter ranking and the claims table) or any single study folder (figures and tables
+    /// chosen by its design: oat curves, grid heat maps, Sobol bars, Morris planes, scatter
+    /// plots, PSDs) and writes, by default into RESULTS_DIR/report, one file per figure and
+    /// format, report.md and the same as one self-contained report.html (figures embedded),
+    /// ready to publish as a CI artifact.
     Report(ReportArgs),
     /// Check the paper's qualitative claims against a `dhis reproduce` folder.
     ///
@@ -171,7 +173,7 @@ pub struct ParamsArgs {
 
 #[derive(Args)]
 pub struct ReportArgs {
-    /// Folder written by `dhis reproduce` (one subfolder per figure).
+    /// Folder written by `dhis reproduce` (one subfolder per figure) or by `dhis run`.
     #[arg(value_name = "RESULTS_DIR")]
     pub results: PathBuf,
     /// Where to write the figures and the report. Default: RESULTS_DIR/report.

@@ -3,7 +3,7 @@
 use std::fs;
 
 use dhis_report::claims::{Expectations, verdicts, verdicts_json, verdicts_junit, verdicts_markdown};
-use dhis_report::{Results, check_claims as evaluate, write_report};
+use dhis_report::{Results, check_claims as evaluate, write_folder_report};
 
 use crate::Failure;
 use crate::args::{CheckClaimsArgs, ReportConfig, ReportFormat};
@@ -16,16 +16,19 @@ fn read_failure(e: dhis_report::ReportError) -> Failure {
 }
 
 pub fn report(c: &ReportConfig) -> Result<(), Failure> {
-    let results = Results::load(&c.results).map_err(read_failure)?;
-    let files = write_report(&results, &c.out, &c.formats).map_err(read_failure)?;
-    let held = files.claims.iter().filter(|c| c.holds).count();
+    let files = write_folder_report(&c.results, &c.out, &c.formats).map_err(read_failure)?;
+    let claims = if files.claims.is_empty() {
+        String::new()
+    } else {
+        let held = files.claims.iter().filter(|c| c.holds).count();
+        format!(" ({held} of {} paper claims hold)", files.claims.len())
+    };
     println!(
-        "{} figures, {} and {} -> {} ({held} of {} paper claims hold)",
+        "{} figures, {} and {} -> {}{claims}",
         files.figures.len(),
         files.markdown.file_name().unwrap_or_default().to_string_lossy(),
         files.html.file_name().unwrap_or_default().to_string_lossy(),
         c.out.display(),
-        files.claims.len()
     );
     Ok(())
 }
