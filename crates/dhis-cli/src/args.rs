@@ -162,6 +162,19 @@ pub struct AnalyzeArgs {
     /// Output format of the summary line.
     #[arg(long, value_enum, default_value = "text")]
     pub format: TextFormat,
+    /// Estimate from the rows as given data instead, whatever the study asked for: RBD-FAST
+    /// and/or the delta measure (comma-separated), for lhs, points or grid designs.
+    #[arg(long, value_enum, value_delimiter = ',', value_name = "METHOD")]
+    pub method: Vec<GivenMethodArg>,
+}
+
+/// Given-data estimators of `dhis analyze --method`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum GivenMethodArg {
+    /// RBD-FAST first-order indices (SALib's rbd_fast, M = 10).
+    RbdFast,
+    /// The delta moment-independent measure and its S1 (SALib's delta).
+    Delta,
 }
 
 #[derive(Args)]

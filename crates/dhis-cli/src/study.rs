@@ -91,7 +91,17 @@ pub fn analyze(c: &crate::args::AnalyzeArgs) -> Result<(), Failure> {
     let dir = c.dir.as_path();
     let _lock = dhis_study::lock::lock_folder(dir, dhis_study::lock::Mode::Exclusive, "dhis analyze")
         .map_err(|e| Failure::Usage(e.into()))?;
-    let analyzed = dhis_study::analyze(dir).map_err(|e| match &e {
+    let methods: Vec<dhis_study::gsa::GivenMethod> = c
+        .method
+        .iter()
+        .map(|m| match m {
+            crate::args::GivenMethodArg::RbdFast => dhis_study::gsa::GivenMethod::RbdFast,
+            crate::args::GivenMethodArg::Delta => dhis_study::gsa::GivenMethod::Delta,
+        })
+        .collect();
+    let result =
+        if methods.is_empty() { dhis_study::analyze(dir) } else { dhis_study::analysis::analyze_with(dir, &methods) };
+    let analyzed = result.map_err(|e| match &e {
         _ if e.is_failed_runs() => Failure::RunsFailed(e.into()),
         dhis_study::AnalysisError::Incomplete { .. } | dhis_study::AnalysisError::NoMetadata { .. } => {
             Failure::Usage(e.into())

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use dhis_gsa::GsaError;
 
-use crate::io::{self, FileError};
+use crate::io::{self, FileError, Frame};
 use crate::records::{SensitivityRow, sensitivity_batch};
 use crate::schema::{self, key};
 use crate::study::Study;
@@ -114,7 +114,7 @@ pub fn write_summaries(study: &Study, dir: &Path) -> Result<Option<Analyzed>, An
 
 /// The sensitivity summaries of a study computed from its rows in memory: the rows of
 /// sensitivity.parquet and the text of sensitivity.md, or `None` for designs without one.
-pub fn summaries_of(study: &Study, f: &io::Frame) -> Result<Option<(Vec<SensitivityRow>, String)>, AnalysisError> {
+pub fn summaries_of(study: &Study, f: &Frame) -> Result<Option<(Vec<SensitivityRow>, String)>, AnalysisError> {
     if let Some(spec) = crate::sensitivity::OatSpec::of(study) {
         return Ok(Some(crate::sensitivity::summarize(&spec, crate::sensitivity::spreads_of(f)?)));
     }
@@ -171,6 +171,67 @@ pub fn analyze(dir: &Path) -> Result<Analyzed, AnalysisError> {
     }
 }
 
+/// `dhis analyze DIR --method …`: RBD-FAST and/or delta from the rows of any runs.parquet whose
+/// design varied parameters (lhs, points, grid), whatever its study asked for.
+pub fn analyze_with(dir: &Path, methods: &[crate::gsa::GivenMethod]) -> Result<Analyzed, AnalysisError> {
+    let runs = dir.join("runs.parquet");
+    let meta = check_complete(&runs)?;
+    let json = meta.get(key::STUDY).ok_or_else(|| AnalysisError::NoMetadata { path: runs.clone(), key: key::STUDY })?;
+    let study: serde_json::Value = serde_json::from_str(json).map_err(|source| AnalysisError::BadMetadata {
+        path: runs.clone(),
+        key: key::STUDY,
+        source,
+    })?;
+    let kind = study.pointer("/design/kind").and_then(|k| k.as_str()).unwrap_or("unknown").to_string();
+    let names: Vec<String> = match kind.as_str() {
+        "lhs" => study.pointer("/design/factors"),
+        "grid" => study.pointer("/design/axes"),
+        "points" => study.pointer("/design/columns"),
+        _ => None,
+    }
+    .and_then(|v| v.as_array())
+    .map(|a| a.iter().filter_map(|x| x.get("name").or(Some(x)).and_then(|n| n.as_str()).map(str::to_string)).collect())
+    .unwrap_or_default();
+    if names.is_empty() {
+        return Err(AnalysisError::NoSummary {
+            path: runs,
+            kind: format!("{kind} (rbd_fast and delta estimate from given data: lhs, points or grid designs)"),
+        });
+    }
+    let mut settings: crate::study::SensitivitySettings =
+        study.get("sensitivity").and_then(|s| serde_json::from_value(s.clone()).ok()).unwrap_or_default();
+    settings.methods = methods.to_vec();
+    let f = Frame::read(&runs, None)?;
+    let factors = names
+        .iter()
+        .map(|n| {
+            let col = f.float(n)?;
+            let (lo, hi) =
+                col.iter().flatten().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+            Ok(crate::gsa::FactorSpec {
+                name: n.clone(),
+                from: lo,
+                to: hi,
+                dist: "data".into(),
+                bounds: vec![],
+                group: None,
+            })
+        })
+        .collect::<Result<Vec<_>, FileError>>()?;
+    let spec = crate::gsa::GsaSpec {
+        study: study.get("name").and_then(|n| n.as_str()).unwrap_or_default().to_string(),
+        method: crate::gsa::Method::Given,
+        factors,
+        second_order: false,
+        levels: 0,
+        settings: settings.clone(),
+        methods: methods.to_vec(),
+    };
+    let (rows, md, summary) = crate::gsa::summarize(&spec, &f)?;
+    write_sensitivity(&spec.study, json, &rows, &md, dir)?;
+    Ok(Analyzed::Gsa(summary))
+}
+
 /// Writes `rows` as `dir/sensitivity.parquet` and `markdown` as `dir/sensitivity.md`.
 pub fn write_sensitivity(
     study_name: &str,
@@ -187,11 +248,12 @@ pub fn write_sensitivity(
     io::write_atomic(&dir.join("sensitivity.md"), markdown.as_bytes())
 }
 
-/// Sets the rank of every row within its (suspension, analysis, mode, metric, statistic): 1 =
-/// largest `score`; equal scores share a rank.
+/// Sets the rank of every row within its (suspension, analysis, mode, metric, method,
+/// statistic): 1 = largest `score`; equal scores share a rank.
 pub fn rank_rows(rows: &mut [SensitivityRow], score: impl Fn(&SensitivityRow) -> f64) {
     let same = |a: &SensitivityRow, b: &SensitivityRow| {
-        a.suspension == b.suspension
+        a.method == b.method
+            && a.suspension == b.suspension
             && a.analysis == b.analysis
             && a.mode == b.mode
             && a.metric == b.metric

@@ -28,6 +28,36 @@ pub enum Method {
     Sobol,
     /// Morris trajectories: μ, μ*, σ.
     Morris,
+    /// Indices from given data (an lhs or points design): RBD-FAST and the delta measure.
+    Given,
+}
+
+/// An estimator that works on any sample (`[sensitivity] methods`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GivenMethod {
+    /// RBD-FAST first-order indices (SALib's `rbd_fast.analyze`, M = 10).
+    RbdFast,
+    /// The delta moment-independent measure and its first-order Sobol estimate (SALib's
+    /// `delta.analyze`).
+    Delta,
+}
+
+impl GivenMethod {
+    /// The name in study files and sensitivity.parquet's `method`.
+    pub fn name(self) -> &'static str {
+        match self {
+            GivenMethod::RbdFast => "rbd_fast",
+            GivenMethod::Delta => "delta",
+        }
+    }
+}
+
+/// RBD-FAST's interference parameter M (SALib's default).
+pub const RBD_FAST_M: usize = 10;
+
+fn unif() -> String {
+    "unif".to_string()
 }
 
 /// A factor as recorded in the metadata of runs.parquet.
@@ -35,10 +65,19 @@ pub enum Method {
 pub struct FactorSpec {
     /// Dotted parameter name, also its runs.parquet column.
     pub name: String,
-    /// Lower end of its range.
+    /// Lower end of the values the design takes.
     pub from: f64,
-    /// Upper end of its range.
+    /// Upper end.
     pub to: f64,
+    /// SALib's distribution name.
+    #[serde(default = "unif")]
+    pub dist: String,
+    /// SALib's bounds of the distribution.
+    #[serde(default)]
+    pub bounds: Vec<f64>,
+    /// Its group (Sobol designs with groups).
+    #[serde(default)]
+    pub group: Option<String>,
 }
 
 /// Everything the analysis needs besides the rows; stored as JSON under `dhis.gsa` in the
@@ -57,24 +96,99 @@ pub struct GsaSpec {
     pub levels: usize,
     /// Bootstrap and failed-run settings.
     pub settings: SensitivitySettings,
+    /// Given-data designs: the estimators to apply.
+    #[serde(default)]
+    pub methods: Vec<GivenMethod>,
 }
 
 impl GsaSpec {
     /// The analysis a study's design calls for, if any.
     pub fn of(study: &Study) -> Option<Self> {
-        let (method, factors, second_order, levels) = match &study.design {
-            Design::Sobol { factors, second_order, .. } => (Method::Sobol, factors, *second_order, 0),
-            Design::Morris { factors, levels, .. } => (Method::Morris, factors, false, *levels),
+        let spec = |f: &crate::study::Factor| FactorSpec {
+            name: f.name.to_string(),
+            from: f.from,
+            to: f.to,
+            dist: f.dist.to_string(),
+            bounds: f.bounds.clone(),
+            group: f.group.clone(),
+        };
+        let (method, factors, second_order, levels): (Method, Vec<FactorSpec>, bool, usize) = match &study.design {
+            Design::Sobol { factors, second_order, .. } => {
+                (Method::Sobol, factors.iter().map(spec).collect(), *second_order, 0)
+            }
+            Design::Morris { factors, levels, .. } => {
+                (Method::Morris, factors.iter().map(spec).collect(), false, *levels)
+            }
+            Design::Lhs { factors, .. } => (Method::Given, factors.iter().map(spec).collect(), false, 0),
+            // A points design's columns are its factors; their range is what the rows span.
+            Design::Points { columns, rows } => {
+                let factors = columns
+                    .iter()
+                    .enumerate()
+                    .map(|(j, c)| {
+                        let (lo, hi) = rows
+                            .iter()
+                            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| (a.min(r[j]), b.max(r[j])));
+                        FactorSpec {
+                            name: c.to_string(),
+                            from: lo,
+                            to: hi,
+                            dist: "data".into(),
+                            bounds: vec![],
+                            group: None,
+                        }
+                    })
+                    .collect();
+                (Method::Given, factors, false, 0)
+            }
+            Design::Grid { axes } => {
+                let factors = axes
+                    .iter()
+                    .map(|a| {
+                        let (lo, hi) =
+                            a.values.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| (l.min(v), h.max(v)));
+                        FactorSpec {
+                            name: a.name.to_string(),
+                            from: lo,
+                            to: hi,
+                            dist: "data".into(),
+                            bounds: vec![],
+                            group: None,
+                        }
+                    })
+                    .collect();
+                (Method::Given, factors, false, 0)
+            }
             _ => return None,
         };
+        if method == Method::Given && study.sensitivity.methods.is_empty() {
+            return None;
+        }
         Some(Self {
             study: study.name.clone(),
             method,
-            factors: factors.iter().map(|f| FactorSpec { name: f.name.to_string(), from: f.from, to: f.to }).collect(),
+            factors,
             second_order,
             levels,
             settings: study.sensitivity.clone(),
+            methods: study.sensitivity.methods.clone(),
         })
+    }
+
+    /// The effects the indices are of: the groups in order of first appearance when the
+    /// factors have groups, else the factors.
+    pub fn effects(&self) -> Vec<String> {
+        if self.factors.iter().all(|f| f.group.is_none()) {
+            return self.factors.iter().map(|f| f.name.clone()).collect();
+        }
+        let mut out: Vec<String> = Vec::new();
+        for f in &self.factors {
+            let g = f.group.clone().unwrap_or_else(|| f.name.clone());
+            if !out.contains(&g) {
+                out.push(g);
+            }
+        }
+        out
     }
 }
 
@@ -170,7 +284,12 @@ pub fn write(spec: &GsaSpec, runs: &Path, out: &Path, study_json: &str) -> Resul
 /// The index rows, their Markdown and what was done, from rows read or held in memory.
 pub fn summarize(spec: &GsaSpec, f: &Frame) -> Result<(Vec<SensitivityRow>, String, GsaSummary), AnalysisError> {
     let groups = read_groups(spec, f)?;
-    let d = spec.factors.len();
+    if spec.method == Method::Given {
+        return given(spec, &groups);
+    }
+    let effects = spec.effects();
+    // Sobol indices are per effect (factor or group); the Morris design is per factor.
+    let d = if spec.method == Method::Sobol { effects.len() } else { spec.factors.len() };
     let policy = match spec.settings.failed {
         FailedRuns::Fail => FailurePolicy::Fail,
         FailedRuns::Drop => FailurePolicy::Drop,
@@ -183,7 +302,7 @@ pub fn summarize(spec: &GsaSpec, f: &Frame) -> Result<(Vec<SensitivityRow>, Stri
     let method = if spec.method == Method::Sobol { "sobol" } else { "morris" };
     let block = match spec.method {
         Method::Sobol => rows_per_base(d, spec.second_order),
-        Method::Morris => d + 1,
+        _ => d + 1,
     };
     let mut rows: Vec<SensitivityRow> = Vec::new();
     let mut summary = GsaSummary::default();
@@ -192,15 +311,17 @@ pub fn summarize(spec: &GsaSpec, f: &Frame) -> Result<(Vec<SensitivityRow>, Stri
         let group = &data.group;
         // The design matrix is the same for every metric of a group.
         let x = match spec.method {
-            Method::Morris => Some(Matrix::from_row_major(data.status.len(), d, data.x.clone()).map_err(|e| {
-                AnalysisError::Estimate {
-                    study: spec.study.clone(),
-                    what: format!("factor columns of {} {}", group.0, group.1),
-                    source: Box::new(e),
-                    hint: "",
-                }
-            })?),
-            Method::Sobol => None,
+            Method::Morris => {
+                Some(Matrix::from_row_major(data.status.len(), spec.factors.len(), data.x.clone()).map_err(|e| {
+                    AnalysisError::Estimate {
+                        study: spec.study.clone(),
+                        what: format!("factor columns of {} {}", group.0, group.1),
+                        source: Box::new(e),
+                        hint: "",
+                    }
+                })?)
+            }
+            _ => None,
         };
         for (metric, values) in &data.metrics {
             let metric = *metric;
@@ -238,7 +359,7 @@ pub fn summarize(spec: &GsaSpec, f: &Frame) -> Result<(Vec<SensitivityRow>, Stri
                 metric,
                 method,
                 statistic,
-                parameter: spec.factors[parameter].name.clone(),
+                parameter: effects[parameter].clone(),
                 parameter2: None,
                 value,
                 conf: None,
@@ -272,13 +393,13 @@ pub fn summarize(spec: &GsaSpec, f: &Frame) -> Result<(Vec<SensitivityRow>, Stri
                         for p in &ix.s2 {
                             let e = p.estimate;
                             let mut o = with(base("S2", p.j, e.value, n, dropped, warned), &e);
-                            o.parameter2 = Some(spec.factors[p.k].name.clone());
+                            o.parameter2 = Some(effects[p.k].clone());
                             rows.push(o);
                         }
                         kept.dropped.len()
                     })
                 }
-                Method::Morris => {
+                Method::Morris | Method::Given => {
                     let Some(x) = x.as_ref() else { continue };
                     let kept = morris_retain(x, &y, &failed, policy).map_err(fail)?;
                     morris_analyze(&kept.x, &kept.y, spec.levels, &boot).map(|ix| {
@@ -320,6 +441,215 @@ pub fn summarize(spec: &GsaSpec, f: &Frame) -> Result<(Vec<SensitivityRow>, Stri
     Ok((rows, md, summary))
 }
 
+/// RBD-FAST and delta indices of every metric, suspension, analysis and mode from given data:
+/// the factor columns and the metric of the runs that did not fail.
+fn given(spec: &GsaSpec, groups: &[Rows]) -> Result<(Vec<SensitivityRow>, String, GsaSummary), AnalysisError> {
+    let d = spec.factors.len();
+    let boot = BootstrapSettings {
+        resamples: spec.settings.bootstrap,
+        level: spec.settings.confidence,
+        seed: spec.settings.seed,
+    };
+    let mut rows: Vec<SensitivityRow> = Vec::new();
+    let mut summary = GsaSummary::default();
+    let mut notes: Vec<String> = Vec::new();
+    for data in groups {
+        let group = &data.group;
+        for (metric, values) in &data.metrics {
+            let metric = *metric;
+            if values.iter().all(Option::is_none) {
+                continue;
+            }
+            let what = format!(
+                "{metric} of {} {}{}",
+                group.0,
+                group.1,
+                group.2.as_ref().map(|m| format!(" {m}")).unwrap_or_default()
+            );
+            // Failed runs (and null metrics) leave the sample; the rest is the given data.
+            let keep: Vec<usize> =
+                (0..values.len()).filter(|&i| data.status[i] != Status::Failed && values[i].is_some()).collect();
+            let dropped = (values.len() - keep.len()) as u64;
+            let warned = keep.iter().filter(|&&i| data.status[i] == Status::Warning).count() as u64;
+            let y: Vec<f64> = keep.iter().filter_map(|&i| values[i]).collect();
+            let xs: Vec<f64> = keep.iter().flat_map(|&i| data.x[i * d..(i + 1) * d].iter().copied()).collect();
+            let x = match Matrix::from_row_major(keep.len(), d, xs) {
+                Ok(x) => x,
+                Err(e) => {
+                    notes.push(format!("{what}: {e}"));
+                    continue;
+                }
+            };
+            let base = |method, statistic, j: usize, e: &dhis_gsa::IndexEstimate| SensitivityRow {
+                suspension: group.0.clone(),
+                analysis: group.1.clone(),
+                mode: group.2.clone(),
+                metric,
+                method,
+                statistic,
+                parameter: spec.factors[j].name.clone(),
+                parameter2: None,
+                value: e.value,
+                conf: Some(e.conf),
+                low: Some(e.low),
+                high: Some(e.high),
+                min: None,
+                max: None,
+                samples: keep.len() as u64,
+                dropped,
+                warned,
+                rank: 0,
+            };
+            let mut any = false;
+            for m in &spec.methods {
+                let result = match m {
+                    GivenMethod::RbdFast => dhis_gsa::rbd_fast_analyze(&x, &y, RBD_FAST_M, &boot).map(|ix| {
+                        for (j, e) in ix.s1.iter().enumerate() {
+                            rows.push(base("rbd_fast", "S1", j, e));
+                        }
+                    }),
+                    GivenMethod::Delta => {
+                        // SALib seeds numpy's legacy generator only for seed ≥ 1.
+                        let boot = BootstrapSettings { seed: boot.seed.max(1), ..boot };
+                        dhis_gsa::delta_analyze(&x, &y, None, &boot).map(|ix| {
+                            for (j, e) in ix.delta_raw.iter().enumerate() {
+                                rows.push(base("delta", "delta", j, e));
+                            }
+                            for (j, e) in ix.delta_balanced.iter().enumerate() {
+                                rows.push(base("delta", "delta_balanced", j, e));
+                            }
+                            for (j, e) in ix.s1.iter().enumerate() {
+                                rows.push(base("delta", "S1", j, e));
+                            }
+                        })
+                    }
+                };
+                match result {
+                    Ok(()) => any = true,
+                    Err(GsaError::ConstantOutput) => {
+                        notes.push(format!("{what}: does not vary over the design; no indices"));
+                        break;
+                    }
+                    // A method that does not fit this sample (too few rows for M harmonics, a
+                    // constant column) is a note, not the end of the study.
+                    Err(e) => notes.push(format!("{what}: {} does not fit: {e}", m.name())),
+                }
+            }
+            if any {
+                summary.analysed += 1;
+                if dropped > 0 {
+                    notes.push(format!("{what}: {dropped} failed run(s) left out of the sample"));
+                }
+            } else {
+                summary.constant += 1;
+            }
+        }
+    }
+    rank_rows(&mut rows, |r| r.value);
+    let md = given_markdown(spec, &rows, &notes);
+    Ok((rows, md, summary))
+}
+
+fn given_markdown(spec: &GsaSpec, rows: &[SensitivityRow], notes: &[String]) -> String {
+    let symbol = |name: &str| registry::find(name).map_or(name.to_string(), |p| md_symbol(p.symbol()));
+    let names: Vec<&str> = spec.methods.iter().map(|m| m.name()).collect();
+    let mut md = format!("# Sensitivity of {} from given data: {}\n\n", spec.study, names.join(", "));
+    let ranges: Vec<String> = spec.factors.iter().map(describe_factor).collect();
+    let _ = writeln!(md, "Factors: {}.\n", ranges.join(", "));
+    let _ = writeln!(
+        md,
+        "RBD-FAST with M = {RBD_FAST_M} harmonics (SALib's rbd_fast); delta = Borgonovo's moment-independent δ with \
+         resampling (SALib's delta: `delta` is its delta_raw, `delta_balanced` its balanced variant, S1 its first-order \
+         estimate). Intervals: ± the {} % bootstrap half-width, {} resamples, seed {}.\n",
+        100.0 * spec.settings.confidence,
+        spec.settings.bootstrap,
+        spec.settings.seed
+    );
+    let mut cases: Vec<(&str, &str, Option<&str>, &str)> = Vec::new();
+    for r in rows {
+        let k = (r.suspension.as_str(), r.analysis.as_str(), r.mode.as_deref(), r.metric);
+        if !cases.contains(&k) {
+            cases.push(k);
+        }
+    }
+    let cols: Vec<(&str, &str)> = spec
+        .methods
+        .iter()
+        .flat_map(|m| match m {
+            GivenMethod::RbdFast => vec![("rbd_fast", "S1")],
+            GivenMethod::Delta => vec![("delta", "delta"), ("delta", "S1")],
+        })
+        .collect();
+    for (susp, analysis, mode, metric) in cases {
+        let (msym, _) = schema::find_metric(metric).map_or((metric, ""), |m| (m.symbol, m.unit));
+        let mode_s = mode.map(|m| format!(", {m}")).unwrap_or_default();
+        let _ = writeln!(md, "## {} (`{metric}`): {susp} {analysis}{mode_s}\n", md_symbol(msym));
+        let header: Vec<String> = cols
+            .iter()
+            .map(|(m, st)| match (*m, *st) {
+                ("rbd_fast", _) => "S1 (RBD-FAST)".to_string(),
+                (_, "delta") => "δ".to_string(),
+                (_, st) => format!("{st} (delta)"),
+            })
+            .collect();
+        let _ = writeln!(md, "| factor | {} |", header.join(" | "));
+        let _ = writeln!(md, "|---|{}", "---:|".repeat(cols.len()));
+        let of: Vec<&SensitivityRow> = rows
+            .iter()
+            .filter(|r| {
+                r.suspension == susp && r.analysis == analysis && r.mode.as_deref() == mode && r.metric == metric
+            })
+            .collect();
+        for f in &spec.factors {
+            let cells: Vec<String> = cols
+                .iter()
+                .map(|(m, st)| {
+                    of.iter()
+                        .find(|r| r.method == *m && r.statistic == *st && r.parameter == f.name)
+                        .map_or("–".into(), |r| format!("{:.3} ± {:.3}", r.value, r.conf.unwrap_or(f64::NAN)))
+                })
+                .collect();
+            let _ = writeln!(md, "| {} | {} |", symbol(&f.name), cells.join(" | "));
+        }
+        let first = of.first();
+        let _ = writeln!(
+            md,
+            "\n{} runs{}; {} warned run(s) entered the estimate.\n",
+            first.map_or(0, |r| r.samples),
+            first.filter(|r| r.dropped > 0).map(|r| format!(" ({} failed left out)", r.dropped)).unwrap_or_default(),
+            first.map_or(0, |r| r.warned)
+        );
+    }
+    if !notes.is_empty() {
+        md += "## Notes\n\n";
+        for n in notes {
+            let _ = writeln!(md, "- {n}");
+        }
+    }
+    md
+}
+
+/// One factor as a person reads it: `p<sub>0</sub> ∈ [0, 4] MPa` for a uniform factor,
+/// `p<sub>0</sub> ~ truncnorm [1.8, 2.2, 2, 0.1] (MPa)` otherwise; the column name after it.
+fn describe_factor(f: &FactorSpec) -> String {
+    let symbol = registry::find(&f.name).map_or(f.name.clone(), |p| md_symbol(p.symbol()));
+    let unit = registry::find(&f.name).map_or("", |p| schema::display_unit(p.unit()));
+    let unit = if unit == "–" { String::new() } else { format!(" {unit}") };
+    let group = f.group.as_ref().map(|g| format!(", group {g}")).unwrap_or_default();
+    match f.dist.as_str() {
+        "unif" | "data" => format!("{symbol} ∈ [{}, {}]{unit} (`{}`{group})", show(f.from), show(f.to), f.name),
+        d => {
+            let b: Vec<String> = f.bounds.iter().map(|v| show(*v)).collect();
+            format!(
+                "{symbol} ~ {d} [{}]{} (`{}`{group})",
+                b.join(", "),
+                if unit.is_empty() { String::new() } else { format!(" ({})", unit.trim()) },
+                f.name
+            )
+        }
+    }
+}
+
 fn markdown(spec: &GsaSpec, rows: &[SensitivityRow], notes: &[String]) -> String {
     let s = &spec.settings;
     let mut md = format!(
@@ -328,16 +658,27 @@ fn markdown(spec: &GsaSpec, rows: &[SensitivityRow], notes: &[String]) -> String
         spec.study
     );
     let symbol = |name: &str| registry::find(name).map_or(name.to_string(), |p| md_symbol(p.symbol()));
-    let ranges: Vec<String> = spec
-        .factors
-        .iter()
-        .map(|f| {
-            let unit = registry::find(&f.name).map_or("", |p| schema::display_unit(p.unit()));
-            let unit = if unit == "–" { String::new() } else { format!(" {unit}") };
-            format!("{} ∈ [{}, {}]{unit} (`{}`)", symbol(&f.name), show(f.from), show(f.to), f.name)
-        })
-        .collect();
-    let _ = writeln!(md, "Factors, uniform over their ranges: {}.\n", ranges.join(", "));
+    let ranges: Vec<String> = spec.factors.iter().map(describe_factor).collect();
+    let uniform = spec.factors.iter().all(|f| f.dist == "unif");
+    let _ =
+        writeln!(md, "Factors{}: {}.\n", if uniform { ", uniform over their ranges" } else { "" }, ranges.join(", "));
+    let effects = spec.effects();
+    let grouped = effects.len() != spec.factors.len() || spec.factors.iter().any(|f| f.group.is_some());
+    if grouped && spec.method == Method::Sobol {
+        let members: Vec<String> = effects
+            .iter()
+            .map(|g| {
+                let of: Vec<String> = spec
+                    .factors
+                    .iter()
+                    .filter(|f| f.group.as_deref().unwrap_or(&f.name) == g)
+                    .map(|f| symbol(&f.name))
+                    .collect();
+                format!("**{g}** ({})", of.join(", "))
+            })
+            .collect();
+        let _ = writeln!(md, "Indices of groups (SALib's groups): {}.\n", members.join("; "));
+    }
     let _ = writeln!(
         md,
         "Intervals: ± the {} % bootstrap half-width (z·std, as SALib), {} resamples, seed {}; failed runs: {}.\n",
@@ -364,7 +705,8 @@ fn markdown(spec: &GsaSpec, rows: &[SensitivityRow], notes: &[String]) -> String
             schema::find_metric(g.metric).map_or((g.metric, ""), |m| (m.symbol, schema::display_unit(m.unit)));
         let _ = writeln!(md, "## {} (`{}`): {} {}{mode}\n", md_symbol(msym), g.metric, g.suspension, g.analysis);
         let header = if spec.method == Method::Sobol {
-            "| factor | S1 | ST |\n|---|---:|---:|".to_string()
+            let what = if spec.factors.iter().any(|f| f.group.is_some()) { "group" } else { "factor" };
+            format!("| {what} | S1 | ST |\n|---|---:|---:|")
         } else {
             format!("| factor | μ* ({munit}) | μ ({munit}) | σ ({munit}) |\n|---|---:|---:|---:|")
         };
@@ -372,16 +714,21 @@ fn markdown(spec: &GsaSpec, rows: &[SensitivityRow], notes: &[String]) -> String
         let get = |stat: &str, f: &str| {
             members.iter().find(|o| o.statistic == stat && o.parameter == f && o.parameter2.is_none())
         };
-        let mut order: Vec<&FactorSpec> = spec.factors.iter().collect();
+        let names: Vec<String> = if spec.method == Method::Sobol {
+            effects.clone()
+        } else {
+            spec.factors.iter().map(|f| f.name.clone()).collect()
+        };
+        let mut order: Vec<&String> = names.iter().collect();
         let lead = if spec.method == Method::Sobol { second } else { first };
         order.sort_by(|a, b| {
-            let v = |f: &FactorSpec| get(lead, &f.name).map_or(f64::NEG_INFINITY, |o| o.value);
+            let v = |f: &str| get(lead, f).map_or(f64::NEG_INFINITY, |o| o.value);
             v(b).total_cmp(&v(a))
         });
-        for f in &order {
+        for name in &order {
             let sobol = spec.method == Method::Sobol;
             let cell = |stat| {
-                get(stat, &f.name).map_or("–".to_string(), |o| {
+                get(stat, name).map_or("–".to_string(), |o| {
                     let v = |x: f64| if sobol { format!("{x:.3}") } else { sig(x, 4) };
                     match o.conf {
                         Some(c) => format!("{} ± {}", v(o.value), v(c)),
@@ -390,9 +737,9 @@ fn markdown(spec: &GsaSpec, rows: &[SensitivityRow], notes: &[String]) -> String
                 })
             };
             if sobol {
-                let _ = writeln!(md, "| {} | {} | {} |", symbol(&f.name), cell(first), cell(second));
+                let _ = writeln!(md, "| {} | {} | {} |", symbol(name), cell(first), cell(second));
             } else {
-                let _ = writeln!(md, "| {} | {} | {} | {} |", symbol(&f.name), cell(first), cell("mu"), cell(second));
+                let _ = writeln!(md, "| {} | {} | {} | {} |", symbol(name), cell(first), cell("mu"), cell(second));
             }
         }
         let s2: Vec<String> = members

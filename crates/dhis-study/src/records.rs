@@ -326,9 +326,13 @@ pub struct SensitivityRow {
 }
 
 impl SensitivityRow {
-    /// Unit of `value`: 1 for Sobol indices, the metric's otherwise.
+    /// Unit of `value`: the metric's for g(x) (oat) and Morris elementary effects (per unit
+    /// of the factor's range scaled to [0, 1]); 1 for the indices of sobol, rbd_fast and delta.
     pub fn value_unit(&self) -> &'static str {
-        if self.method == "sobol" { "1" } else { schema::find_metric(self.metric).map_or("1", |m| m.unit) }
+        match self.method {
+            "oat" | "morris" => schema::find_metric(self.metric).map_or("1", |m| m.unit),
+            _ => "1",
+        }
     }
 }
 

@@ -573,8 +573,10 @@ pub fn sensitivity() -> &'static Layout {
             rows: "One row per suspension × analysis × mode × metric × statistic × parameter (× second \
                    parameter for S2), in the study's order of suspensions, analyses, modes, metrics and \
                    parameters. `oat` designs give the statistic `g` = |x_max − x_min| over each swept \
-                   axis; `sobol` designs S1, ST (and S2); `morris` designs mu, mu_star and sigma. \
-                   Metrics that do not vary over the design have no rows (sensitivity.md says which).",
+                   axis; `sobol` designs S1, ST (and S2), per factor or per factor group; `morris` \
+                   designs mu, mu_star and sigma; the given-data methods of lhs, points and grid \
+                   designs `rbd_fast` S1 and `delta` delta, delta_balanced and S1. Metrics that do \
+                   not vary over the design have no rows (sensitivity.md says which).",
             columns: vec![
                 Column::new(col::STUDY, Category, false, Unit::None, "study name"),
                 Column::new(col::SUSPENSION, Category, false, Unit::None, "S-I, S-II or S-III"),
@@ -582,20 +584,22 @@ pub fn sensitivity() -> &'static Layout {
                 Column::new(col::MODE, Category, true, Unit::None, "ride mode (null for handling)"),
                 Column::new(col::METRIC, Category, false, Unit::None, "metric column of runs.parquet"),
                 Column::new(col::METRIC_UNIT, Category, false, Unit::None, "unit of the metric"),
-                Column::new(col::METHOD, Category, false, Unit::None, "oat, sobol or morris"),
+                Column::new(col::METHOD, Category, false, Unit::None, "oat, sobol, morris, rbd_fast or delta"),
                 Column::new(
                     col::STATISTIC,
                     Category,
                     false,
                     Unit::None,
-                    "g (oat); S1, ST, S2 (sobol); mu, mu_star, sigma (morris)",
+                    "g (oat); S1, ST, S2 (sobol); mu, mu_star, sigma (morris); S1 (rbd_fast); delta, \
+                     delta_balanced, S1 (delta)",
                 ),
                 Column::new(
                     col::PARAMETER,
                     Category,
                     false,
                     Unit::None,
-                    "swept parameter or factor (the first of the pair for S2)",
+                    "swept parameter, factor, or factor group of a grouped Sobol design (the first of the \
+                     pair for S2)",
                 ),
                 Column::new(
                     col::PARAMETER2,
@@ -609,14 +613,16 @@ pub fn sensitivity() -> &'static Layout {
                     Float,
                     true,
                     Unit::InColumn(col::VALUE_UNIT),
-                    "the statistic: g, a Sobol index, or a Morris measure (null where the estimator is undefined)",
+                    "the statistic: g, a Sobol, RBD-FAST or delta index, or a Morris measure (null where \
+                     the estimator is undefined)",
                 ),
                 Column::new(
                     col::VALUE_UNIT,
                     Category,
                     false,
                     Unit::None,
-                    "unit of value, conf, low and high: the metric's for g and Morris, 1 for Sobol",
+                    "unit of value, conf, low and high: the metric's for g and Morris, 1 for the indices \
+                     of sobol, rbd_fast and delta",
                 ),
                 Column::new(
                     col::CONF,
@@ -630,14 +636,14 @@ pub fn sensitivity() -> &'static Layout {
                     Float,
                     true,
                     Unit::InColumn(col::VALUE_UNIT),
-                    "lower percentile bootstrap bound (Sobol only)",
+                    "lower percentile bootstrap bound (sobol, rbd_fast, delta)",
                 ),
                 Column::new(
                     col::HIGH,
                     Float,
                     true,
                     Unit::InColumn(col::VALUE_UNIT),
-                    "upper percentile bootstrap bound (Sobol only)",
+                    "upper percentile bootstrap bound (sobol, rbd_fast, delta)",
                 ),
                 Column::new(
                     col::MIN,
@@ -658,7 +664,8 @@ pub fn sensitivity() -> &'static Layout {
                     Int,
                     false,
                     Unit::Of("1"),
-                    "runs (g), base samples (Sobol) or trajectories (Morris) the estimate uses",
+                    "runs (g, rbd_fast, delta), base samples (Sobol) or trajectories (Morris) the estimate \
+                     uses",
                 ),
                 Column::new(
                     col::DROPPED,
@@ -679,8 +686,8 @@ pub fn sensitivity() -> &'static Layout {
                     Int,
                     false,
                     Unit::Of("1"),
-                    "1 = largest value (|value| for mu) within suspension, analysis, mode, metric and \
-                     statistic; equal values share a rank",
+                    "1 = largest value (|value| for mu) within suspension, analysis, mode, metric, method \
+                     and statistic; equal values share a rank",
                 ),
             ],
         }

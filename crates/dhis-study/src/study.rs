@@ -120,15 +120,51 @@ pub enum Design {
     },
 }
 
-/// A parameter of a sampled design; the unit-cube coordinate u maps to from + (to − from)·u.
+/// A parameter of a sampled design: the unit-cube coordinate u maps to its value through the
+/// inverse CDF of its distribution (uniform by default: from + (to − from)·u), with SALib's
+/// names and parameter conventions (`dist`, `bounds`).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Factor {
     /// Dotted parameter name.
     pub name: &'static str,
-    /// Lower end of the range, in the parameter's unit.
+    /// Lower end of the values the design can take (the support, or for an unbounded
+    /// distribution its 1e-9 quantile), in the parameter's unit.
     pub from: f64,
-    /// Upper end of the range.
+    /// Upper end (or the 1 − 1e-9 quantile).
     pub to: f64,
+    /// SALib's distribution name: unif, logunif, triang, norm, truncnorm, lognorm, weibull.
+    pub dist: &'static str,
+    /// SALib's `bounds` of the distribution, in its conventions.
+    pub bounds: Vec<f64>,
+    /// The group of the factor for grouped Sobol indices (SALib's `groups`), if any.
+    pub group: Option<String>,
+    /// The distribution the unit-cube coordinate is mapped through.
+    #[serde(skip)]
+    pub distribution: dhis_gsa::Distribution,
+}
+
+impl Factor {
+    /// A uniform factor on [from, to].
+    pub fn uniform(name: &'static str, from: f64, to: f64) -> Self {
+        Self {
+            name,
+            from,
+            to,
+            dist: "unif",
+            bounds: vec![from, to],
+            group: None,
+            distribution: dhis_gsa::Distribution::Unif { lower: from, upper: to },
+        }
+    }
+
+    /// The factor's value at unit-cube coordinate `u`.
+    pub fn value(&self, u: f64) -> f64 {
+        match self.distribution {
+            // Written out so uniform designs keep their bits: from + (to − from)·u.
+            dhis_gsa::Distribution::Unif { lower, upper } => lower + (upper - lower) * u,
+            d => d.scale(u),
+        }
+    }
 }
 
 /// What one design point is within a Sobol or Morris design, recorded in runs.parquet so the
@@ -233,7 +269,7 @@ impl Design {
 
 /// Maps a unit-cube row to parameter assignments.
 fn scale(factors: &[Factor], u: &[f64]) -> Vec<(&'static str, f64)> {
-    factors.iter().zip(u).map(|(f, &u)| (f.name, f.from + (f.to - f.from) * u)).collect()
+    factors.iter().zip(u).map(|(f, &u)| (f.name, f.value(u))).collect()
 }
 
 /// How Sobol and Morris indices are estimated (`[sensitivity]` of a study file).
@@ -247,11 +283,14 @@ pub struct SensitivitySettings {
     pub seed: u64,
     /// What failed runs do to a Sobol or Morris analysis.
     pub failed: FailedRuns,
+    /// The given-data estimators of an lhs or points design (RBD-FAST, delta).
+    #[serde(default)]
+    pub methods: Vec<crate::gsa::GivenMethod>,
 }
 
 impl Default for SensitivitySettings {
     fn default() -> Self {
-        Self { bootstrap: 1000, confidence: 0.95, seed: 0, failed: FailedRuns::Fail }
+        Self { bootstrap: 1000, confidence: 0.95, seed: 0, failed: FailedRuns::Fail, methods: Vec::new() }
     }
 }
 
@@ -346,14 +385,18 @@ struct RawSensitivity {
     confidence: Option<Spanned<f64>>,
     seed: Option<u64>,
     failed: Option<Spanned<String>>,
+    methods: Option<Spanned<Vec<String>>>,
 }
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawFactor {
     name: Spanned<String>,
-    from: f64,
-    to: f64,
+    from: Option<f64>,
+    to: Option<f64>,
+    dist: Option<Spanned<String>>,
+    bounds: Option<Vec<f64>>,
+    group: Option<Spanned<String>>,
 }
 
 #[derive(Default, Deserialize)]
@@ -546,6 +589,7 @@ impl Study {
         let ride = ride_settings(&src, &raw.road)?;
         let design = design(&src, &raw.design, &base)?;
         let sensitivity = sensitivity_settings(&src, raw.sensitivity.as_ref())?;
+        check_methods(&src, &sensitivity, &design)?;
         if raw.timeseries {
             let points = design.len();
             let samples = (base.manoeuvre.duration_s / base.manoeuvre.sample_interval_s).floor() + 1.0;
@@ -893,29 +937,80 @@ fn design(src: &Source<'_>, d: &RawDesign, base: &Setup) -> Result<Design, Study
     }
 }
 
+/// The unit-cube coordinate at which an unbounded distribution's range is checked: a Sobol
+/// design of up to 10⁷ base samples never comes closer to the cube's faces (each coordinate of
+/// its first 2ᵏ points is a multiple of 2⁻ᵏ, k ≤ 25, and the origin is skipped), and an LHS point does so with probability
+/// n · 10⁻⁹ per factor; such a run then fails with its reason, like any invalid value.
+const EDGE: f64 = 1e-9;
+
 /// The factors of a sampled design: `ranges = "table3"` and/or `[[design.factor]]`, each range
-/// valid for the baseline at both ends.
-fn factors(src: &Source<'_>, d: &RawDesign, base: &Setup) -> Result<Vec<Factor>, StudyError> {
+/// (support, or quantiles EDGE and 1 − EDGE when unbounded) valid for the baseline at both ends.
+fn factors(src: &Source<'_>, d: &RawDesign, kind: &str, base: &Setup) -> Result<Vec<Factor>, StudyError> {
     let whole = src.section("design");
     let mut out: Vec<Factor> = Vec::new();
     if let Some(r) = &d.ranges {
         if r.get_ref() != "table3" {
             return Err(src.at(r, format!("unknown ranges `{}`; valid: table3", r.get_ref())));
         }
-        out.extend(TABLE3.iter().map(|t| Factor { name: t.name, from: t.from, to: t.to }));
+        out.extend(TABLE3.iter().map(|t| Factor::uniform(t.name, t.from, t.to)));
     }
     for f in &d.factor {
         let name = param_name(src, &f.name)?;
         if out.iter().any(|o| o.name == name) {
             return Err(src.at(&f.name, format!("factor `{name}` appears twice")));
         }
-        check_span(src, &f.name, &format!("factor `{name}`"), f.from, f.to)?;
-        for v in [f.from, f.to] {
+        let what = format!("factor `{name}`");
+        let dist_name = f.dist.as_ref().map_or("unif", |d| d.get_ref().as_str());
+        let bounds: Vec<f64> = match (dist_name, f.from, f.to, &f.bounds) {
+            ("unif", Some(from), Some(to), None) => {
+                check_span(src, &f.name, &what, from, to)?;
+                vec![from, to]
+            }
+            (_, None, None, Some(b)) => b.clone(),
+            ("unif", ..) => {
+                return Err(src.at(&f.name, format!("{what}: give `from` and `to` (or SALib's `bounds = [a, b]`)")));
+            }
+            (other, ..) => {
+                return Err(src.at(
+                    &f.name,
+                    format!("{what}: a `{other}` distribution takes SALib's `bounds = [...]`, not `from`/`to`"),
+                ));
+            }
+        };
+        let distribution = dhis_gsa::Distribution::from_salib(dist_name, &bounds)
+            .map_err(|e| src.at(f.dist.as_ref().map_or(&f.name, |d| d), format!("{what}: {e}")))?;
+        let (lo, hi) = distribution.support();
+        if kind == "morris" && !(lo.is_finite() && hi.is_finite()) {
+            return Err(src.at(
+                &f.name,
+                format!("{what}: a morris design needs a bounded distribution (its grid reaches the ends); `{dist_name}` is not"),
+            ));
+        }
+        // Every value the design can take must be valid: the support's ends, or for an
+        // unbounded distribution the quantiles the design can reach.
+        let from = if lo.is_finite() { lo } else { distribution.scale(EDGE) };
+        let to = if hi.is_finite() { hi } else { distribution.scale(1.0 - EDGE) };
+        for (v, end, q) in [(from, lo, format!("{EDGE:e}")), (to, hi, format!("1 − {EDGE:e}"))] {
+            let reach = if end.is_finite() {
+                format!("{what} ({dist_name}) reaches {}", dhis_model::params::show(v))
+            } else {
+                format!("{what} ({dist_name}) reaches its {q} quantile {}", dhis_model::params::show(v))
+            };
+            let hint = if end.is_finite() { "" } else { "; narrow it or cut its tails with truncnorm" };
             let mut p = base.clone();
-            p.set(name, v).map_err(|e| src.at(&f.name, e))?;
+            p.set(name, v).map_err(|e| src.at(&f.name, format!("{reach}: {e}{hint}")))?;
             p.validate().map_err(|e| src.at(&f.name, format!("{name} = {v}: {e}")))?;
         }
-        out.push(Factor { name, from: f.from, to: f.to });
+        let dist = dhis_gsa::SALIB_DISTRIBUTIONS.iter().copied().find(|d| *d == dist_name).unwrap_or("unif");
+        let group = f.group.as_ref().map(|g| g.get_ref().clone());
+        if let Some(g) = &f.group
+            && kind != "sobol"
+        {
+            return Err(
+                src.at(g, format!("{what}: groups apply to sobol designs (SALib's groups); this is a {kind} design"))
+            );
+        }
+        out.push(Factor { name, from, to, dist, bounds, group, distribution });
     }
     if out.is_empty() {
         return Err(src.error(whole, "a sampled design needs `ranges = \"table3\"` or at least one [[design.factor]]"));
@@ -923,10 +1018,33 @@ fn factors(src: &Source<'_>, d: &RawDesign, base: &Setup) -> Result<Vec<Factor>,
     Ok(out)
 }
 
+/// The groups of a Sobol design's factors (a factor without a group is a group of its own), or
+/// `None` when no factor names a group.
+fn factor_groups(src: &Source<'_>, factors: &[Factor]) -> Result<Option<dhis_gsa::Groups>, StudyError> {
+    if factors.iter().all(|f| f.group.is_none()) {
+        return Ok(None);
+    }
+    let labels: Vec<String> = factors.iter().map(|f| f.group.clone().unwrap_or_else(|| f.name.to_string())).collect();
+    if labels.iter().all(|l| *l == labels[0]) {
+        return Err(src.error(
+            src.section("design"),
+            format!(
+                "groups: every factor is in group `{}`; grouped Sobol indices need at least 2 groups (a factor \
+                 without `group` is a group of its own)",
+                labels[0]
+            ),
+        ));
+    }
+    dhis_gsa::Groups::from_labels(&labels)
+        .map(Some)
+        .map_err(|e| src.error(src.section("design"), format!("groups: {e}")))
+}
+
 fn sampled(src: &Source<'_>, d: &RawDesign, kind: &str, base: &Setup) -> Result<Design, StudyError> {
     let whole = src.section("design");
-    let factors = factors(src, d, base)?;
+    let factors = factors(src, d, kind, base)?;
     let k = factors.len();
+    let groups = factor_groups(src, &factors)?;
     let gsa = |e: dhis_gsa::GsaError| src.error(whole, e);
     let need =
         |key: &'_ Option<Spanned<usize>>, name: &str, min: usize| -> Result<(usize, Spanned<usize>), StudyError> {
@@ -952,11 +1070,15 @@ fn sampled(src: &Source<'_>, d: &RawDesign, kind: &str, base: &Setup) -> Result<
         "sobol" => {
             let (n, at) = need(&d.n, "n", 2)?;
             let second_order = d.second_order.unwrap_or(false);
-            let runs = n.checked_mul(dhis_gsa::rows_per_base(k, second_order));
+            let effects = groups.as_ref().map_or(k, |g| g.count());
+            let runs = n.checked_mul(dhis_gsa::rows_per_base(effects, second_order));
             if runs.is_none_or(|r| r > MAX_DESIGN_POINTS) {
                 return Err(src.at(&at, too_many(&format!("n = {n}"), runs)));
             }
-            let saltelli = dhis_gsa::saltelli(n, k, second_order).map_err(gsa)?;
+            let saltelli = match &groups {
+                Some(g) => dhis_gsa::saltelli_groups(n, g, second_order).map_err(gsa)?,
+                None => dhis_gsa::saltelli(n, k, second_order).map_err(gsa)?,
+            };
             Design::Sobol { factors, n, second_order, saltelli }
         }
         _ => {
@@ -1005,7 +1127,45 @@ fn sensitivity_settings(src: &Source<'_>, raw: Option<&RawSensitivity>) -> Resul
             other => return Err(src.at(f, format!("unknown failed = `{other}`; valid: fail, drop"))),
         };
     }
+    if let Some(m) = &r.methods {
+        for name in m.get_ref() {
+            let method = match name.as_str() {
+                "rbd_fast" => crate::gsa::GivenMethod::RbdFast,
+                "delta" => crate::gsa::GivenMethod::Delta,
+                other => return Err(src.at(m, format!("unknown method `{other}`; valid: rbd_fast, delta"))),
+            };
+            if s.methods.contains(&method) {
+                return Err(src.at(m, format!("method `{name}` listed twice")));
+            }
+            s.methods.push(method);
+        }
+    }
     Ok(s)
+}
+
+/// Checks that the `[sensitivity]` methods fit the design: RBD-FAST and delta estimate from
+/// given data (lhs, points); Sobol and Morris designs have their own estimators.
+fn check_methods(src: &Source<'_>, s: &SensitivitySettings, design: &Design) -> Result<(), StudyError> {
+    if s.methods.is_empty() {
+        return Ok(());
+    }
+    match design {
+        Design::Lhs { .. } | Design::Points { .. } | Design::Grid { .. } => Ok(()),
+        other => {
+            let kind = match other {
+                Design::Sobol { .. } => "a sobol design gives S1/ST (Saltelli's estimators)",
+                Design::Morris { .. } => "a morris design gives mu, mu_star and sigma",
+                Design::Oat { .. } => "an oat design gives g(x)",
+                _ => "this design has no sample to estimate from",
+            };
+            Err(src.error(
+                src.section("sensitivity"),
+                format!(
+                    "methods = [...] (rbd_fast, delta) estimate from given data: lhs, points or grid designs; {kind}"
+                ),
+            ))
+        }
+    }
 }
 
 /// Where a design row came from, for its error messages.
