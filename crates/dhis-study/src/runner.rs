@@ -666,7 +666,7 @@ pub fn run_study(study: &Study, opts: &RunOptions<'_>, progress: &dyn Progress) 
     let recomputed = verify_parts(&m, out, &mine, !sharded)?;
     let todo: Vec<usize> = mine.iter().copied().filter(|&c| !chunk_path(out, "runs", c).exists()).collect();
     progress.start(todo.iter().map(|&c| m.chunk_range(c).len() as u64).sum());
-    let grid = RideGrid::new(&study.ride, study.params.speed_m_s()).ok();
+    let grid = ride_grid(study);
     let params: Vec<Parameter> = schema::parameter_columns().collect();
     let mut computed = 0;
     let stopped =
@@ -734,20 +734,28 @@ pub fn run_rows(
     stop: &AtomicBool,
     progress: &dyn Progress,
 ) -> Result<(Vec<RunRow>, Vec<Series>), RunError> {
-    let m = manifest(study);
-    let grid = RideGrid::new(&study.ride, study.params.speed_m_s()).ok();
+    // The chunks of the study's manifest, without the manifest (its study hash serialises the
+    // whole design, a cost a one-row call from Python should not pay).
+    let points = study.design.len();
+    let chunks = points.div_ceil(CHUNK_POINTS);
+    let grid = ride_grid(study);
     let params: Vec<Parameter> = schema::parameter_columns().collect();
-    progress.start(m.points as u64);
+    progress.start(points as u64);
     let (mut rows, mut series) = (Vec::new(), Vec::new());
-    for c in 0..m.chunks {
+    for c in 0..chunks {
         if stop.load(Ordering::Relaxed) {
             progress.finish();
-            return Err(RunError::Interrupted { done: c, total: m.chunks });
+            return Err(RunError::Interrupted { done: c, total: chunks });
         }
-        let range = m.chunk_range(c);
+        let range = c * CHUNK_POINTS..((c + 1) * CHUNK_POINTS).min(points);
         let n = range.len() as u64;
-        let results: Vec<(Vec<RunRow>, Vec<Series>)> =
-            range.into_par_iter().map(|i| guarded_point(study, &params, i, grid.as_ref())).collect();
+        // A single point is computed on the calling thread: handing it to the pool and back
+        // costs more than a ride evaluation when the pool's threads are asleep.
+        let results: Vec<(Vec<RunRow>, Vec<Series>)> = if range.len() == 1 {
+            vec![guarded_point(study, &params, range.start, grid.as_ref())]
+        } else {
+            range.into_par_iter().map(|i| guarded_point(study, &params, i, grid.as_ref())).collect()
+        };
         for (r, s) in results {
             rows.extend(r);
             series.extend(s);
@@ -964,6 +972,16 @@ fn concat_parquet(
 
 /// [`run_point`], with any panic turned into failed rows that say so: one bad design point
 /// never takes the study down.
+/// The frequency grid of the study's ride runs at the baseline speed, shared by every point at
+/// that speed; none when the study has no ride analysis (building it costs about as much as
+/// one ride evaluation).
+fn ride_grid(study: &Study) -> Option<RideGrid> {
+    if !study.analyses.contains(&Analysis::Ride) {
+        return None;
+    }
+    RideGrid::new(&study.ride, study.params.speed_m_s()).ok()
+}
+
 fn guarded_point(study: &Study, params: &[Parameter], i: usize, grid: Option<&RideGrid>) -> (Vec<RunRow>, Vec<Series>) {
     guarded(study, params, i, || run_point(study, params, i, grid))
 }
@@ -1003,8 +1021,14 @@ impl Point {
     fn new(study: &Study, params: &[Parameter], i: usize) -> Self {
         let (axis, assignments) = study.design.point(i);
         let setup = study.point_setup(i).map_err(|e| e.to_string());
-        let fallback = study.setup();
-        let used = setup.as_ref().unwrap_or(&fallback);
+        let fallback;
+        let used = match &setup {
+            Ok(s) => s,
+            Err(_) => {
+                fallback = study.setup();
+                &fallback
+            }
+        };
         // Assigned parameters are recorded as designed, not read back: ΔA_f and λ_Af are derived
         // from the two areas, and the round trip would perturb them in the last bit (enough for
         // a Morris step to seem to move two factors).
