@@ -116,7 +116,8 @@ pub(crate) fn generated_error(text: &str, e: &StudyError, rename: impl Fn(&str) 
     let whole_document = e.line == 1 && e.column == 1;
     match section_of(text, e.line).filter(|_| !whole_document) {
         Some(s) => value_error(format!("{}: {}", rename(&s), e.message)),
-        None => value_error(e.message.clone()),
+        // An error of the whole document (a missing top-level key) is about the study itself.
+        None => value_error(format!("study: {}", e.message)),
     }
 }
 

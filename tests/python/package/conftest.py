@@ -1,9 +1,9 @@
 """Shared fixtures of the `dhis` Python package tests.
 
 The tests compare the package with the `dhis` binary built from the same workspace:
-`$DHIS_BIN` if set, else `$CARGO_TARGET_DIR/debug/dhis`, else `target/debug/dhis` (what
-`cargo test --workspace` builds; the dev profile optimises the dhis crates, and the numbers do
-not depend on the optimisation level).
+`$DHIS_BIN` if set, else `$CARGO_TARGET_DIR/release/dhis`, else `target/release/dhis` (what
+`cargo test --release` and `cargo run --release` build; the numbers do not depend on the
+profile).
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ def _binary() -> Path:
     if "DHIS_BIN" in os.environ:
         return Path(os.environ["DHIS_BIN"])
     target = Path(os.environ.get("CARGO_TARGET_DIR", REPO / "target"))
-    return target / "debug" / "dhis"
+    return target / "release" / "dhis"
 
 
 @pytest.fixture(scope="session")
@@ -36,7 +36,7 @@ def dhis_bin() -> Path:
 
     path = _binary()
     if not path.is_file():
-        pytest.fail(f"{path}: no dhis binary; build it with `cargo build -p dhis-cli` (or set DHIS_BIN)")
+        pytest.fail(f"{path}: no dhis binary; build it with `cargo build --release -p dhis-cli` (or set DHIS_BIN)")
     # The files record the version and commit they were built from: a binary and a package of
     # different builds write different metadata, so the comparisons would fail for that alone.
     version = subprocess.run([str(path), "--version"], capture_output=True, text=True, check=True).stdout.strip()

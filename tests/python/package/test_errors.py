@@ -139,3 +139,9 @@ def test_type_errors_of_set():
 def test_salib_problem_needs_a_sampled_design():
     with pytest.raises(ValueError, match="salib_problem: x: a baseline design has no factors"):
         dhis.salib_problem({"name": "x", "analyses": ["handling"], "design": {"kind": "baseline"}})
+
+
+def test_a_study_dict_without_a_required_key_says_so():
+    """A missing top-level key is reported as the study's, with the key's name."""
+    with pytest.raises(ValueError, match=r"^study: missing field `analyses`"):
+        dhis.run({"name": "p0", "design": {"kind": "baseline"}})
