@@ -80,6 +80,12 @@ pub struct FactorSpec {
     pub group: Option<String>,
 }
 
+/// A factor of given data (`dist = "data"`): its name and the range its values span.
+fn data_factor(name: &str, values: impl Iterator<Item = f64>) -> FactorSpec {
+    let (from, to) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
+    FactorSpec { name: name.to_string(), from, to, dist: "data".into(), bounds: vec![], group: None }
+}
+
 /// Everything the analysis needs besides the rows; stored as JSON under `dhis.gsa` in the
 /// metadata of runs.parquet, so `dhis analyze` needs nothing else.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -122,41 +128,12 @@ impl GsaSpec {
             Design::Lhs { factors, .. } => (Method::Given, factors.iter().map(spec).collect(), false, 0),
             // A points design's columns are its factors; their range is what the rows span.
             Design::Points { columns, rows } => {
-                let factors = columns
-                    .iter()
-                    .enumerate()
-                    .map(|(j, c)| {
-                        let (lo, hi) = rows
-                            .iter()
-                            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| (a.min(r[j]), b.max(r[j])));
-                        FactorSpec {
-                            name: c.to_string(),
-                            from: lo,
-                            to: hi,
-                            dist: "data".into(),
-                            bounds: vec![],
-                            group: None,
-                        }
-                    })
-                    .collect();
+                let factors =
+                    columns.iter().enumerate().map(|(j, c)| data_factor(c, rows.iter().map(|r| r[j]))).collect();
                 (Method::Given, factors, false, 0)
             }
             Design::Grid { axes } => {
-                let factors = axes
-                    .iter()
-                    .map(|a| {
-                        let (lo, hi) =
-                            a.values.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| (l.min(v), h.max(v)));
-                        FactorSpec {
-                            name: a.name.to_string(),
-                            from: lo,
-                            to: hi,
-                            dist: "data".into(),
-                            bounds: vec![],
-                            group: None,
-                        }
-                    })
-                    .collect();
+                let factors = axes.iter().map(|a| data_factor(a.name, a.values.iter().copied())).collect();
                 (Method::Given, factors, false, 0)
             }
             _ => return None,
