@@ -14,3 +14,4 @@ mod reliability;
 mod report;
 mod ride;
 mod study;
+mod valves;

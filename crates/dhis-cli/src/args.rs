@@ -498,6 +498,7 @@ pub struct ReproduceConfig {
 pub fn reproduce_config(a: ReproduceArgs) -> Result<ReproduceConfig> {
     let studies = dhis_study::PAPER_STUDIES
         .iter()
+        .chain(&dhis_study::LAYOUT_STUDIES)
         .map(|(name, text)| dhis_study::Study::parse(Path::new(&format!("builtin:{name}.toml")), text))
         .collect::<Result<Vec<_>, _>>()?;
     Ok(ReproduceConfig {
@@ -562,12 +563,7 @@ pub fn ride_config(a: RideArgs) -> Result<RideConfig> {
     let class: RoadClass = a.class.parse().map_err(|e| anyhow!("--class: {e}"))?;
     let mut setup = Setup::default();
     for item in &a.set {
-        let (name, value) = parse_assignment(item).with_context(|| format!("--set {item}"))?;
-        let p = registry::find(name).with_context(|| format!("--set {item}"))?;
-        if p.is_manoeuvre() {
-            bail!("--set {item}: {name} is a handling manoeuvre parameter; it does not apply to a ride evaluation");
-        }
-        p.set(&mut setup, value).with_context(|| format!("--set {item}"))?;
+        apply_set(&mut setup, item, false)?;
     }
     setup.params.validate().context("--set")?;
     let params = setup.params;
@@ -668,8 +664,7 @@ pub fn simulate_config(a: SimulateArgs) -> Result<SimulateConfig> {
     }
     // Names and ranges are checked per assignment; the cross-field rules once all are made.
     for item in &a.set {
-        let (name, value) = parse_assignment(item).with_context(|| format!("--set {item}"))?;
-        setup.set(name, value).with_context(|| format!("--set {item}"))?;
+        apply_set(&mut setup, item, true)?;
     }
     setup.validate().context("--set")?;
     let integrator = parse_integrator(&a.integrator)?;
@@ -679,10 +674,22 @@ pub fn simulate_config(a: SimulateArgs) -> Result<SimulateConfig> {
     Ok(SimulateConfig { suspensions, params: setup.params, manoeuvre: setup.manoeuvre, integrator, out: a.out })
 }
 
-fn parse_assignment(item: &str) -> Result<(&str, f64)> {
-    let (name, value) = item.split_once('=').ok_or_else(|| anyhow!("expected NAME=VALUE"))?;
-    let value: f64 = value.trim().parse().map_err(|_| anyhow!("`{}` is not a number", value.trim()))?;
-    Ok((name.trim(), value))
+/// Applies one `--set NAME=VALUE`: a choice (`hydraulics.dhis_valves=series`) takes a name, every
+/// other parameter a number. `handling` says whether manoeuvre parameters apply.
+pub fn apply_set(setup: &mut Setup, item: &str, handling: bool) -> Result<()> {
+    let (name, value) = item
+        .split_once('=')
+        .map(|(n, v)| (n.trim(), v.trim()))
+        .ok_or_else(|| anyhow!("--set {item}: expected NAME=VALUE"))?;
+    if registry::is_choice(name) {
+        return setup.set_choice(name, value).with_context(|| format!("--set {item}"));
+    }
+    let p = registry::find(name).with_context(|| format!("--set {item}"))?;
+    if p.is_manoeuvre() && !handling {
+        bail!("--set {item}: {name} is a handling manoeuvre parameter; it does not apply to a ride evaluation");
+    }
+    let value: f64 = value.parse().map_err(|_| anyhow!("--set {item}: `{value}` is not a number"))?;
+    p.set(setup, value).with_context(|| format!("--set {item}"))
 }
 
 /// Parses `rk4`, `rk4:1e-4`, `dopri5`, `dopri5:1e-7`.
@@ -759,6 +766,18 @@ pub fn print_params(a: &ParamsArgs) {
                     "description": p.description(),
                 })
             })
+            .chain(registry::choices().map(|c| {
+                serde_json::json!({
+                    "name": c.name,
+                    "symbol": c.symbol,
+                    "unit": null,
+                    "default": c.default_value(),
+                    "values": c.values,
+                    "derived": false,
+                    "manoeuvre": false,
+                    "description": c.description,
+                })
+            }))
             .collect();
         println!("{:#}", serde_json::Value::Array(list));
         return;
@@ -767,5 +786,9 @@ pub fn print_params(a: &ParamsArgs) {
     for p in registry::parameters() {
         let default = p.default_value().map_or("-".to_string(), dhis_model::params::show);
         println!("{:<40} {default:>12} {:<10} {:<18} {}", p.name(), p.unit(), p.range().to_string(), p.description());
+    }
+    for c in registry::choices() {
+        let valid = c.values.join(" | ");
+        println!("{:<40} {:>12} {:<10} {valid:<18} {}", c.name, c.default_value(), "-", c.description);
     }
 }

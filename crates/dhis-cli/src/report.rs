@@ -2,7 +2,10 @@
 
 use std::fs;
 
-use dhis_report::claims::{Expectations, verdicts, verdicts_json, verdicts_junit, verdicts_markdown};
+use dhis_report::claims::{
+    Expectations, check_layout_claims, layout_claims_markdown, verdicts, verdicts_json, verdicts_junit,
+    verdicts_markdown,
+};
 use dhis_report::{Results, check_claims as evaluate, write_folder_report};
 
 use crate::Failure;
@@ -36,7 +39,11 @@ pub fn report(c: &ReportConfig) -> Result<(), Failure> {
 /// Prints the claims (Markdown, JSON or JUnit); [`Failure::Verdict`] when any claim does not
 /// hold, or with `--expect`, when any verdict is not the expected one.
 pub fn check_claims(c: &CheckClaimsArgs) -> Result<(), Failure> {
-    let claims = evaluate(&Results::load(&c.results).map_err(read_failure)?).map_err(read_failure)?;
+    let results = Results::load(&c.results).map_err(read_failure)?;
+    let claims = evaluate(&results).map_err(read_failure)?;
+    // The claims that depend on the DHIS valves, under both layouts, when the folder has the
+    // series sweeps. They inform; the exit status follows the default layout's verdicts.
+    let layouts = check_layout_claims(&results).map_err(read_failure)?;
     let expect = match &c.expect {
         Some(path) => {
             let text = fs::read_to_string(path)
@@ -50,8 +57,17 @@ pub fn check_claims(c: &CheckClaimsArgs) -> Result<(), Failure> {
     };
     let v = verdicts(&claims, expect.as_ref());
     let text = match c.format {
-        ReportFormat::Md => verdicts_markdown(&v, expect.is_some()),
-        ReportFormat::Json => format!("{:#}\n", verdicts_json(&v)),
+        ReportFormat::Md if layouts.is_empty() => verdicts_markdown(&v, expect.is_some()),
+        ReportFormat::Md => format!(
+            "{}\n### Claims that depend on the DHIS valve layout (docs/model.md §12)\n\n{}",
+            verdicts_markdown(&v, expect.is_some()),
+            layout_claims_markdown(&layouts)
+        ),
+        ReportFormat::Json => {
+            let mut json = verdicts_json(&v);
+            json["layouts"] = serde_json::to_value(&layouts).map_err(|e| Failure::Run(e.into()))?;
+            format!("{json:#}\n")
+        }
         ReportFormat::Junit => verdicts_junit(&v),
     };
     print!("{text}");

@@ -1,10 +1,11 @@
-//! Roll-plane hydraulic subsystems S-II (HIS) and S-III (DHIS), docs/model.md §5.
+//! Roll-plane hydraulic subsystems S-II (HIS) and S-III (DHIS), docs/model.md §5, with the DHIS
+//! valves in parallel (§5) or in series (§12).
 //!
 //! Circuit A joins the top chambers of struts 1, 3 with the bottom chambers of 2, 4; circuit B
 //! the top chambers of 2, 4 with the bottom chambers of 1, 3. Oil is incompressible and pipes
 //! are rigid, so each circuit's state is the oil volume it has pushed into its accumulators.
 
-use crate::params::Params;
+use crate::params::{DhisValves, Params};
 use crate::suspension::Suspension;
 
 /// Why the hydraulic subsystem cannot be evaluated: an accumulator's gas volume is used up.
@@ -46,14 +47,23 @@ fn gas_energy(p0: f64, gamma: f64, v0: f64, v: f64) -> f64 {
 pub enum Branch {
     /// No second accumulator (S-II).
     None,
-    /// The oil volume x in G3/G4 is a state: ẋ = [p_G(V − x; V10) − p_G(x; V20) + R_g1 V̇] / R_sum.
+    /// Parallel valves (§5). The oil volume x in G3/G4 is a state:
+    /// ẋ = [p_G(V − x; V10) − p_G(x; V20) + R_g1 V̇] / R_sum.
     Dynamic {
         /// R_g1 + R_g3 (or R_g2 + R_g4), Pa·s/m³.
         r_sum: f64,
     },
+    /// Series valves (§12): all of V̇ passes R_g1 to the junction at G1, G3 hangs off it behind
+    /// R_g3. The oil volume x in G3/G4 is a state: ẋ = [p_G(V − x; V10) − p_G(x; V20)] / R_g3,
+    /// and p_node = p_G(V − x; V10) + R_g1 V̇.
+    Series {
+        /// R_g3 (or R_g4), Pa·s/m³, > 0.
+        r_branch: f64,
+    },
     /// Quasi-static limit for a branch time constant below `branch_tau_min_s`: the two
-    /// accumulators act as one of gas volume V10 + V20 behind an effective valve
-    /// R_eff = (R_g1 V10² + R_g3 V20²) / (V10 + V20)² (first order in the time constant).
+    /// accumulators act as one of gas volume V10 + V20 behind an effective valve, first order in
+    /// the time constant: R_eff = (R_g1 V10² + R_g3 V20²) / (V10 + V20)² for parallel valves,
+    /// R_eff = R_g1 + R_g3 V20² / (V10 + V20)² for series valves.
     QuasiStatic {
         /// Effective valve coefficient, Pa·s/m³.
         r_eff: f64,
@@ -127,7 +137,7 @@ impl Hydraulic {
             let branch = match suspension {
                 Suspension::SpringDamper => return None,
                 Suspension::His => Branch::None,
-                Suspension::Dhis => {
+                Suspension::Dhis if h.dhis_valves == DhisValves::Parallel => {
                     let r_sum = r_main + r_second;
                     // Linearised time constant of the G1–G3 exchange at the precharge state.
                     let k_sum = h.gamma * p0 * (1.0 / v10 + 1.0 / v20);
@@ -137,6 +147,18 @@ impl Hydraulic {
                     } else {
                         let vt = v10 + v20;
                         Branch::QuasiStatic { r_eff: (r_main * v10 * v10 + r_second * v20 * v20) / (vt * vt) }
+                    }
+                }
+                Suspension::Dhis => {
+                    // Series (§12): only R_g3 sits between the two accumulators, so it alone sets
+                    // the exchange's time constant; R_g1 carries the whole circuit flow.
+                    let k_sum = h.gamma * p0 * (1.0 / v10 + 1.0 / v20);
+                    let tau = if k_sum > 0.0 { r_second / k_sum } else { f64::INFINITY };
+                    if r_second > 0.0 && tau >= h.branch_tau_min_s {
+                        Branch::Series { r_branch: r_second }
+                    } else {
+                        let share = v20 / (v10 + v20);
+                        Branch::QuasiStatic { r_eff: r_main + r_second * share * share }
                     }
                 }
             };
@@ -184,6 +206,12 @@ impl Hydraulic {
                     out.x_dot[c] = xd;
                     p_second + circ.r_second * xd
                 }
+                Branch::Series { r_branch } => {
+                    let p_main = gas_pressure(self.p0, self.gamma, self.v10, v[c] - x[c], g_main)?;
+                    let p_second = gas_pressure(self.p0, self.gamma, self.v20, x[c], g_second)?;
+                    out.x_dot[c] = (p_main - p_second) / r_branch;
+                    p_main + circ.r_main * q[c]
+                }
                 Branch::QuasiStatic { r_eff } => {
                     let vt = self.v10 + self.v20;
                     // G3 holds its share V20/(V10+V20) of the intake; track it so x stays meaningful.
@@ -227,7 +255,7 @@ impl Hydraulic {
         (0..2)
             .map(|c| match self.circuits[c].branch {
                 Branch::None => gas_energy(self.p0, self.gamma, self.v10, v[c]),
-                Branch::Dynamic { .. } => {
+                Branch::Dynamic { .. } | Branch::Series { .. } => {
                     gas_energy(self.p0, self.gamma, self.v10, v[c] - x[c])
                         + gas_energy(self.p0, self.gamma, self.v20, x[c])
                 }
@@ -238,7 +266,47 @@ impl Hydraulic {
 
     /// Whether circuit branches carry a dynamic state.
     pub fn has_dynamic_branch(&self) -> bool {
-        matches!(self.circuits[0].branch, Branch::Dynamic { .. })
+        matches!(self.circuits[0].branch, Branch::Dynamic { .. } | Branch::Series { .. })
+    }
+
+    /// Power the valves dissipate, W, for extension rates `d_dot` (m/s) and the branch-state
+    /// rates `x_dot` (m³/s) of [`Hydraulic::evaluate`]: Σ R_v Q² over the eight chamber ports
+    /// plus, per circuit, R_g1 (V̇ − ẋ)² + R_g3 ẋ² (parallel), R_g1 V̇² + R_g3 ẋ² (series) or
+    /// R_eff V̇² (quasi-static). Never negative: the hydraulics are passive (docs/model.md §12).
+    pub fn dissipation(&self, d_dot: &[f64; 4], x_dot: &[f64; 2]) -> f64 {
+        let q = self.circuit_volumes(d_dot);
+        let ports: f64 = (0..4)
+            .map(|i| self.r_v[i] * ((self.a_top[i] * d_dot[i]).powi(2) + (self.a_bottom[i] * d_dot[i]).powi(2)))
+            .sum();
+        let branches: f64 = (0..2)
+            .map(|c| {
+                let circ = &self.circuits[c];
+                match circ.branch {
+                    Branch::None => circ.r_main * q[c] * q[c],
+                    Branch::Dynamic { .. } => {
+                        circ.r_main * (q[c] - x_dot[c]).powi(2) + circ.r_second * x_dot[c] * x_dot[c]
+                    }
+                    Branch::Series { r_branch } => circ.r_main * q[c] * q[c] + r_branch * x_dot[c] * x_dot[c],
+                    Branch::QuasiStatic { r_eff } => r_eff * q[c] * q[c],
+                }
+            })
+            .sum();
+        ports + branches
+    }
+
+    /// Linearised time constant of each circuit's exchange between its two accumulators at the
+    /// precharge state, s: R / (γ p0 (1/V10 + 1/V20)) with R = R_g1 + R_g3 (parallel) or R_g3
+    /// (series); 0 for a quasi-static branch, `None` for S-II.
+    pub fn branch_tau_s(&self) -> Option<[f64; 2]> {
+        let k_sum = self.gamma * self.p0 * (1.0 / self.v10 + 1.0 / self.v20);
+        let tau = |r: f64| if k_sum > 0.0 { r / k_sum } else { f64::INFINITY };
+        let one = |c: &Circuit| match c.branch {
+            Branch::None => None,
+            Branch::Dynamic { r_sum } => Some(tau(r_sum)),
+            Branch::Series { r_branch } => Some(tau(r_branch)),
+            Branch::QuasiStatic { .. } => Some(0.0),
+        };
+        Some([one(&self.circuits[0])?, one(&self.circuits[1])?])
     }
 }
 
@@ -258,6 +326,65 @@ mod tests {
             let e = gas_energy(p0, gamma, v0, v);
             assert!((e - integral).abs() < 1e-6 * e, "gamma {gamma}: {e} vs {integral}");
         }
+    }
+
+    /// Power into the hydraulics −Σ F_Hi ḋ_i equals the rate of stored gas energy plus the valve
+    /// dissipation, exactly, for both layouts and every branch model.
+    #[test]
+    fn power_balance_holds_for_both_valve_layouts() {
+        let d = [0.011, -0.007, 0.004, -0.013];
+        let d_dot = [0.31, -0.22, 0.05, 0.17];
+        let x = [1.3e-6, -2.1e-6];
+        for layout in DhisValves::ALL {
+            for (r_g1, r_g3, tau_min) in [(1e8, 1e8, 2e-3), (3e8, 4e7, 0.0), (0.0, 1e8, 0.0), (1e6, 1e6, 2e-3)] {
+                let mut p = Params::default();
+                p.hydraulics.dhis_valves = layout;
+                p.hydraulics.r_g1_pa_s_per_m3 = r_g1;
+                p.hydraulics.r_g2_pa_s_per_m3 = r_g1;
+                p.hydraulics.r_g3_pa_s_per_m3 = r_g3;
+                p.hydraulics.r_g4_pa_s_per_m3 = r_g3;
+                p.hydraulics.branch_tau_min_s = tau_min;
+                for s in [Suspension::His, Suspension::Dhis] {
+                    let h = Hydraulic::new(&p, s).unwrap();
+                    let x = if h.has_dynamic_branch() { x } else { h.settled_branch(&h.circuit_volumes(&d)) };
+                    let out = h.evaluate(&d, &d_dot, &x).unwrap();
+                    let power_in: f64 = -(0..4).map(|i| out.force[i] * d_dot[i]).sum::<f64>();
+                    // d/dt of the stored energy along (ḋ, ẋ), by central differences.
+                    let e = 1e-7;
+                    let shifted = |sgn: f64| {
+                        let dd: [f64; 4] = std::array::from_fn(|i| d[i] + sgn * e * d_dot[i]);
+                        let xx: [f64; 2] = std::array::from_fn(|c| x[c] + sgn * e * out.x_dot[c]);
+                        h.stored_energy(&dd, &xx)
+                    };
+                    let rate = (shifted(1.0) - shifted(-1.0)) / (2.0 * e);
+                    let loss = h.dissipation(&d_dot, &out.x_dot);
+                    assert!(loss >= 0.0);
+                    let err = (power_in - rate - loss).abs();
+                    assert!(
+                        err < 1e-6 * power_in.abs().max(loss),
+                        "{layout} {s} {r_g1} {r_g3}: {power_in} {rate} {loss}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn series_quasi_static_valve_is_r_g1_plus_the_branch_share_of_r_g3() {
+        let mut p = Params::default();
+        p.hydraulics.dhis_valves = DhisValves::Series;
+        p.hydraulics.r_g3_pa_s_per_m3 = 0.0;
+        p.hydraulics.r_g4_pa_s_per_m3 = 0.0;
+        let h = Hydraulic::new(&p, Suspension::Dhis).unwrap();
+        assert!(matches!(h.circuits[0].branch, Branch::QuasiStatic { r_eff } if r_eff == 1e8));
+        assert_eq!(h.branch_tau_s(), Some([0.0, 0.0]));
+        p.hydraulics.r_g3_pa_s_per_m3 = 1e8;
+        p.hydraulics.r_g4_pa_s_per_m3 = 1e8;
+        let h = Hydraulic::new(&p, Suspension::Dhis).unwrap();
+        // τ = R_g3 / (γ p0 (1/V10 + 1/V20)) = 5.77 ms at the defaults, half the parallel 11.5 ms.
+        let tau = h.branch_tau_s().unwrap()[0];
+        assert!((tau - 1e8 / (1.4 * 2e6 * (1.0 / 0.35e-3 + 1.0 / 0.30e-3))).abs() < 1e-15, "{tau}");
+        assert!((tau - 5.77e-3).abs() < 1e-5, "{tau}");
     }
 
     #[test]

@@ -19,6 +19,6 @@ pub use handling::{Excitation, HandlingMetrics, HandlingRun, RunStatus, Sample, 
 pub use integrate::{IntegrationStats, Integrator};
 pub use manoeuvre::{Manoeuvre, SineSteer, Steer, SteerTable};
 pub use model::{Inputs, Model, ModelFailure, N_STATES, State, idx, mirror_state};
-pub use params::{GRAVITY, ParamError, Params, TABLE3};
+pub use params::{DhisValves, GRAVITY, ParamError, Params, TABLE3};
 pub use registry::{Parameter, Setup, SetupError};
 pub use suspension::Suspension;

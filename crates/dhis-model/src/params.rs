@@ -125,6 +125,54 @@ pub struct Hydraulics {
     /// Default 2e-3. See `docs/model.md` ("DHIS branch"); 0 keeps the dynamic branch whenever
     /// R_g1 + R_g3 > 0.
     pub branch_tau_min_s: f64,
+    /// How the DHIS valves R_g1…R_g4 sit between a circuit and its two accumulators, a choice
+    /// rather than a quantity (docs/model.md §12). Default parallel. Left out of the canonical
+    /// JSON when parallel, so a study that does not mention it keeps its identity.
+    #[serde(skip_serializing_if = "DhisValves::is_parallel")]
+    pub dhis_valves: DhisValves,
+}
+
+/// The DHIS valve layout of docs/model.md §12.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DhisValves {
+    /// Each accumulator behind its own valve, the two branches in parallel (§5).
+    #[default]
+    Parallel,
+    /// The paper's eq. 16 read literally: all of a circuit's accumulator flow passes R_g1 to a
+    /// junction at G1, and G3 hangs off that junction behind R_g3 (§12).
+    Series,
+}
+
+impl DhisValves {
+    /// Every layout, in the order `dhis params` lists them.
+    pub const ALL: [DhisValves; 2] = [DhisValves::Parallel, DhisValves::Series];
+    /// The names of [`DhisValves::ALL`], as study files and `--set` write them.
+    pub const NAMES: &'static [&'static str] = &["parallel", "series"];
+
+    /// `parallel` or `series`.
+    pub fn name(self) -> &'static str {
+        match self {
+            DhisValves::Parallel => "parallel",
+            DhisValves::Series => "series",
+        }
+    }
+
+    /// The layout of a name, `None` when it is none of [`DhisValves::NAMES`].
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|v| v.name() == name)
+    }
+
+    /// Whether this is the default layout.
+    pub fn is_parallel(&self) -> bool {
+        *self == DhisValves::Parallel
+    }
+}
+
+impl fmt::Display for DhisValves {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
 }
 
 impl Default for Params {
@@ -190,6 +238,7 @@ impl Default for Hydraulics {
             r_g4_pa_s_per_m3: 1.0e8,
             gamma: 1.4,
             branch_tau_min_s: 2.0e-3,
+            dhis_valves: DhisValves::Parallel,
         }
     }
 }
@@ -276,6 +325,16 @@ pub enum ParamError {
         top: f64,
         /// Bottom-chamber area, cm².
         bottom: f64,
+    },
+    /// A value that is not one of a choice's names.
+    #[error("{name} = \"{value}\" is not a valid choice; valid: {}", .valid.join(", "))]
+    BadChoice {
+        /// Dotted name of the choice.
+        name: &'static str,
+        /// The value given.
+        value: String,
+        /// The valid names.
+        valid: &'static [&'static str],
     },
     /// A name that is not a parameter.
     #[error("unknown parameter `{name}`{}; valid names: {valid}", suggestion_text(.suggestion))]
@@ -582,6 +641,58 @@ pub static PARAMETERS: &[ParamSpec] = &[
         },
     },
 ];
+
+/// One addressable setting whose value is a name from a fixed list rather than a number (the
+/// DHIS valve layout). It is set in a study's `[baseline]` or with `--set`, never swept or
+/// sampled, and recorded in runs.parquet as a category.
+#[derive(Clone, Copy)]
+pub struct ChoiceSpec {
+    /// Dotted name as used in study files and `--set`.
+    pub name: &'static str,
+    /// Symbol as the reports write it.
+    pub symbol: &'static str,
+    /// What the setting is.
+    pub description: &'static str,
+    /// Valid names, the default first.
+    pub values: &'static [&'static str],
+    /// Reads the value.
+    pub get: fn(&Params) -> &'static str,
+    /// Writes a value known to be one of `values`.
+    pub set: fn(&mut Params, &str),
+}
+
+impl fmt::Debug for ChoiceSpec {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("ChoiceSpec").field("name", &self.name).field("values", &self.values).finish()
+    }
+}
+
+impl ChoiceSpec {
+    /// The default value.
+    pub fn default_value(&self) -> &'static str {
+        (self.get)(&Params::default())
+    }
+
+    /// Sets `value` after checking it is one of [`ChoiceSpec::values`].
+    pub fn assign(&self, p: &mut Params, value: &str) -> Result<(), ParamError> {
+        if self.values.contains(&value) {
+            (self.set)(p, value);
+            Ok(())
+        } else {
+            Err(ParamError::BadChoice { name: self.name, value: value.to_string(), valid: self.values })
+        }
+    }
+}
+
+/// Every addressable choice.
+pub static CHOICES: &[ChoiceSpec] = &[ChoiceSpec {
+    name: "hydraulics.dhis_valves",
+    symbol: "DHIS valves",
+    description: "DHIS valve layout: parallel (a valve per accumulator) or series (eq. 16 literally)",
+    values: DhisValves::NAMES,
+    get: |p| p.hydraulics.dhis_valves.name(),
+    set: |p, v| p.hydraulics.dhis_valves = DhisValves::from_name(v).unwrap_or_default(),
+}];
 
 /// One parameter of the paper's Table 3 and the range it is swept over.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -1,11 +1,12 @@
-//! One registry of every named, numeric run input: the model parameters ([`PARAMETERS`]) and
-//! the manoeuvre parameters ([`MANOEUVRE_PARAMETERS`]). Study baselines, design axes and
+//! One registry of every named run input: the numeric model parameters ([`PARAMETERS`]), the
+//! manoeuvre parameters ([`MANOEUVRE_PARAMETERS`]) and the few settings whose value is a name
+//! from a fixed list ([`CHOICES`], the DHIS valve layout). Study baselines, design axes and
 //! factors, `--set` and the result columns all resolve names here, once.
 
 use thiserror::Error;
 
 use crate::manoeuvre::{MANOEUVRE_PARAMETERS, Manoeuvre, ManoeuvreError, ManoeuvreParam};
-use crate::params::{PARAMETERS, ParamError, ParamSpec, Params, Range};
+use crate::params::{CHOICES, ChoiceSpec, PARAMETERS, ParamError, ParamSpec, Params, Range};
 
 /// Everything a handling run is defined by that has a dotted name.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -38,6 +39,19 @@ pub enum SetupError {
         name: String,
         /// The nearest registered name, when one is close (never the name given).
         suggestion: Option<&'static str>,
+    },
+    /// A choice (a setting whose value is a name) used where a number is needed: as an axis,
+    /// a factor, a column of points or a numeric assignment.
+    #[error(
+        "`{name}` takes a name, one of {}, not a number (a choice is set by name in [baseline] \
+         or with --set, never swept or sampled)",
+        .valid.join(", ")
+    )]
+    NotNumeric {
+        /// The choice's dotted name.
+        name: &'static str,
+        /// Its valid names.
+        valid: &'static [&'static str],
     },
     /// A model parameter value or set that is out of range.
     #[error(transparent)]
@@ -125,16 +139,35 @@ pub fn parameters() -> impl Iterator<Item = Parameter> {
     PARAMETERS.iter().map(Parameter::Model).chain(MANOEUVRE_PARAMETERS.iter().map(Parameter::Manoeuvre))
 }
 
-/// Every registered name.
-pub fn names() -> impl Iterator<Item = &'static str> {
-    parameters().map(Parameter::name)
+/// Every registered choice (a setting whose value is a name), in [`CHOICES`] order.
+pub fn choices() -> impl Iterator<Item = &'static ChoiceSpec> {
+    CHOICES.iter()
 }
 
-/// Resolves a dotted name.
+/// Every registered name: numeric parameters, then choices.
+pub fn names() -> impl Iterator<Item = &'static str> {
+    parameters().map(Parameter::name).chain(choices().map(|c| c.name))
+}
+
+/// Resolves the dotted name of a numeric parameter; a choice's name is refused with its valid
+/// values ([`SetupError::NotNumeric`]).
 pub fn find(name: &str) -> Result<Parameter, SetupError> {
-    parameters()
-        .find(|p| p.name() == name)
+    parameters().find(|p| p.name() == name).ok_or_else(|| match find_choice(name) {
+        Ok(c) => SetupError::NotNumeric { name: c.name, valid: c.values },
+        Err(e) => e,
+    })
+}
+
+/// Resolves the dotted name of a choice.
+pub fn find_choice(name: &str) -> Result<&'static ChoiceSpec, SetupError> {
+    choices()
+        .find(|c| c.name == name)
         .ok_or_else(|| SetupError::Unknown { name: name.to_string(), suggestion: nearest(name, names()) })
+}
+
+/// Whether `name` is a registered choice.
+pub fn is_choice(name: &str) -> bool {
+    choices().any(|c| c.name == name)
 }
 
 /// The candidate a mistyped `name` most plausibly meant, never `name` itself: the shortest
@@ -159,6 +192,12 @@ impl Setup {
     /// [`Setup::validate`]).
     pub fn set(&mut self, name: &str, value: f64) -> Result<(), SetupError> {
         find(name)?.set(self, value)
+    }
+
+    /// Sets a choice by dotted name (`hydraulics.dhis_valves`, `"series"`), checking the value
+    /// is one of its names.
+    pub fn set_choice(&mut self, name: &str, value: &str) -> Result<(), SetupError> {
+        Ok(find_choice(name)?.assign(&mut self.params, value)?)
     }
 
     /// Reads a parameter by dotted name.
@@ -194,6 +233,21 @@ mod tests {
         assert_eq!(nearest("hydraulics.p0_mp", names()), Some("hydraulics.p0_mpa"));
         assert_ne!(nearest("manoeuvre.steer.frequency_hz", names()), Some("manoeuvre.steer.frequency_hz"));
         assert_eq!(nearest("zzz", names()), None);
+    }
+
+    #[test]
+    fn choices_take_names_and_refuse_numbers_and_others() {
+        let mut s = Setup::default();
+        assert_eq!(find_choice("hydraulics.dhis_valves").unwrap().default_value(), "parallel");
+        s.set_choice("hydraulics.dhis_valves", "series").unwrap();
+        assert_eq!(s.params.hydraulics.dhis_valves, crate::DhisValves::Series);
+        assert_eq!(
+            s.set_choice("hydraulics.dhis_valves", "serial").unwrap_err().to_string(),
+            "hydraulics.dhis_valves = \"serial\" is not a valid choice; valid: parallel, series"
+        );
+        let err = s.set("hydraulics.dhis_valves", 1.0).unwrap_err().to_string();
+        assert!(err.starts_with("`hydraulics.dhis_valves` takes a name, one of parallel, series"), "{err}");
+        assert_eq!(nearest("hydraulics.dhis_valve", names()), Some("hydraulics.dhis_valves"));
     }
 
     #[test]

@@ -7,7 +7,9 @@ use dhis_study::schema::metric;
 
 use crate::ReportError;
 use crate::labels::{MODES, table3};
-use crate::results::{Curve, Results};
+use std::cell::Cell;
+
+use crate::results::{Curve, Results, SERIES_FOLDER};
 
 /// A step against the trend smaller than this fraction of the curve's spread is flat, not a
 /// reversal: neighbouring points of a sweep differ by integration and peak-refinement noise.
@@ -91,12 +93,41 @@ fn param_named(symbol: &str) -> &'static str {
 struct Checker<'a> {
     r: &'a Results,
     out: Vec<Claim>,
+    /// Read Figures 11–12 from the series DHIS valve layout's folder instead of fig11, fig12.
+    series: bool,
+    /// Whether the claim being built read an S-III curve that the valve layout changes.
+    touched: Cell<bool>,
+    /// Per claim of `out`: whether it read such a curve.
+    layout_dependent: Vec<bool>,
 }
 
-impl Checker<'_> {
+impl<'a> Checker<'a> {
+    fn new(r: &'a Results, series: bool) -> Self {
+        Self { r, out: Vec::new(), series, touched: Cell::new(false), layout_dependent: Vec::new() }
+    }
+
     fn push(&mut self, figure: &'static str, statement: &'static str, measured: String, holds: bool) {
         let id = format!("C{}", self.out.len() + 1);
         self.out.push(Claim { id, figure, statement, measured, holds });
+        self.layout_dependent.push(self.touched.replace(false));
+    }
+
+    /// [`Results::curve`], with Figures 11–12 read from the series layout's folder when asked.
+    /// Only S-III depends on the DHIS valves, so only its curves mark a claim layout-dependent.
+    fn curve(
+        &self,
+        study: &str,
+        axis: &str,
+        suspension: &str,
+        mode: Option<&str>,
+        metric: &str,
+    ) -> Result<Curve, ReportError> {
+        let ride_sweep = matches!(study, "fig11" | "fig12");
+        if ride_sweep && suspension == "S-III" {
+            self.touched.set(true);
+        }
+        let study = if self.series && ride_sweep { SERIES_FOLDER } else { study };
+        self.r.curve(study, axis, suspension, mode, metric)
     }
 
     /// A monotone trend of `metric` over one sweep for both hydraulic suspensions.
@@ -111,7 +142,7 @@ impl Checker<'_> {
         let mut parts = Vec::new();
         let mut holds = true;
         for s in only {
-            let c = self.r.curve(study, axis, s, mode, metric)?;
+            let c = self.curve(study, axis, s, mode, metric)?;
             let ok = if want_rise { rises(&c) } else { falls(&c) };
             holds &= ok;
             parts.push(format!("{s} {}", course(&c, unit, ok)));
@@ -132,7 +163,7 @@ impl Checker<'_> {
         let mut parts = Vec::new();
         let mut holds = true;
         for s in only {
-            let c = self.r.curve(study, axis, s, Some(mode), metric::SIGMA_AW)?;
+            let c = self.curve(study, axis, s, Some(mode), metric::SIGMA_AW)?;
             let i = (0..c.len()).min_by(|&a, &b| c[a].1.total_cmp(&c[b].1)).expect("a non-empty curve");
             let interior = i > 0 && i + 1 < c.len();
             holds &= interior;
@@ -199,7 +230,71 @@ impl Checker<'_> {
 
 /// Evaluates every claim against the results.
 pub fn check_claims(r: &Results) -> Result<Vec<Claim>, ReportError> {
-    let mut k = Checker { r, out: Vec::new() };
+    Ok(evaluate(Checker::new(r, false))?.out)
+}
+
+/// A claim whose evidence depends on the DHIS valve layout (docs/model.md §12), measured under
+/// both layouts: the default parallel one (as in [`check_claims`]) and the series one.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct LayoutClaim {
+    /// The claim under the parallel layout, exactly as [`check_claims`] reports it.
+    pub parallel: Claim,
+    /// What dhis measured with the valves in series.
+    pub series_measured: String,
+    /// Whether the claim holds with the valves in series.
+    pub series_holds: bool,
+}
+
+/// The claims that read an S-III curve of Figures 11–12, under both DHIS valve layouts; empty
+/// when the folder holds no series-layout sweeps (`dhis reproduce` writes them).
+pub fn check_layout_claims(r: &Results) -> Result<Vec<LayoutClaim>, ReportError> {
+    if !r.has_series_layout() {
+        return Ok(Vec::new());
+    }
+    let parallel = evaluate(Checker::new(r, false))?;
+    let series = evaluate(Checker::new(r, true))?;
+    Ok(parallel
+        .out
+        .into_iter()
+        .zip(series.out)
+        .zip(parallel.layout_dependent)
+        .filter(|(_, dependent)| *dependent)
+        .map(|((p, s), _)| LayoutClaim { parallel: p, series_measured: s.measured, series_holds: s.holds })
+        .collect())
+}
+
+/// The layout-dependent claims as a Markdown table, parallel and series side by side.
+pub fn layout_claims_markdown(claims: &[LayoutClaim]) -> String {
+    let verdict = |h: bool| if h { "holds" } else { "**does not hold**" };
+    let mut s = String::from(
+        "| # | claim (the paper's) | from | parallel valves (dhis default) | verdict | series valves (eq. 16 literally) | verdict |\n\
+         |---|---|---|---|---|---|---|\n",
+    );
+    for c in claims {
+        let p = &c.parallel;
+        s += &format!(
+            "| {} | {} | {} | {} | {} | {} | {} |\n",
+            p.id,
+            escape(p.statement),
+            p.figure,
+            escape(&p.measured),
+            verdict(p.holds),
+            escape(&c.series_measured),
+            verdict(c.series_holds)
+        );
+    }
+    let held = |f: fn(&LayoutClaim) -> bool| claims.iter().filter(|c| f(c)).count();
+    s += &format!(
+        "\nOf these {} claims, {} hold with parallel valves and {} with series valves.\n",
+        claims.len(),
+        held(|c| c.parallel.holds),
+        held(|c| c.series_holds)
+    );
+    s
+}
+
+fn evaluate(mut k: Checker<'_>) -> Result<Checker<'_>, ReportError> {
+    let r = k.r;
     let [p0, daf, laf, rg] = table3().map(|p| p.name);
 
     // Section 4.1, Figure 5: the three suspensions at the defaults.
@@ -233,7 +328,7 @@ pub fn check_claims(r: &Results) -> Result<Vec<Claim>, ReportError> {
     let mut parts = Vec::new();
     let mut holds = true;
     for (metric, symbol, unit) in [(metric::ROLL_AMPLITUDE, "φ_a", "deg"), (metric::FTZ1_AMPLITUDE, "F_tz1a", "N")] {
-        let (c2, c3) = (r.curve("fig06", p0, "S-II", None, metric)?, r.curve("fig06", p0, "S-III", None, metric)?);
+        let (c2, c3) = (k.curve("fig06", p0, "S-II", None, metric)?, k.curve("fig06", p0, "S-III", None, metric)?);
         let above = c2.iter().zip(&c3).filter(|(a, b)| b.1 > a.1).count();
         holds &= above == c2.len();
         let least = c2.iter().zip(&c3).map(|(a, b)| b.1 - a.1).fold(f64::INFINITY, f64::min);
@@ -254,7 +349,7 @@ pub fn check_claims(r: &Results) -> Result<Vec<Claim>, ReportError> {
     let mut parts = Vec::new();
     let mut holds = true;
     for s in HYDRAULIC {
-        let c = r.curve("fig07", daf, s, None, metric::ROLL_AMPLITUDE)?;
+        let c = k.curve("fig07", daf, s, None, metric::ROLL_AMPLITUDE)?;
         let [start, knee, end] = DELTA_A_F_WINDOWS_CM2;
         let early = (at(&c, knee) - at(&c, start)).abs() / (knee - start);
         let late = (at(&c, end) - at(&c, knee)).abs() / (end - knee);
@@ -316,7 +411,7 @@ pub fn check_claims(r: &Results) -> Result<Vec<Claim>, ReportError> {
     let mut holds = true;
     let mut rel = [0.0; 2];
     for (j, s) in HYDRAULIC.into_iter().enumerate() {
-        let c = r.curve("fig11", p0, s, Some("bounce"), metric::SIGMA_AW)?;
+        let c = k.curve("fig11", p0, s, Some("bounce"), metric::SIGMA_AW)?;
         rel[j] = (c.last().unwrap().1 - c[0].1) / c[0].1;
         let ok = rises(&c) && rel[j] < SLIGHT;
         holds &= ok;
@@ -331,7 +426,7 @@ pub fn check_claims(r: &Results) -> Result<Vec<Claim>, ReportError> {
     let mut parts = Vec::new();
     let mut holds = true;
     for (j, s) in HYDRAULIC.into_iter().enumerate() {
-        let c = r.curve("fig11", daf, s, Some("bounce"), metric::SIGMA_AW)?;
+        let c = k.curve("fig11", daf, s, Some("bounce"), metric::SIGMA_AW)?;
         let d = (c.last().unwrap().1 - c[0].1) / c[0].1;
         let ok = rises(&c) && d > rel[j];
         holds &= ok;
@@ -356,8 +451,8 @@ pub fn check_claims(r: &Results) -> Result<Vec<Claim>, ReportError> {
         &HYDRAULIC,
     )?;
     let (c2, c3) = (
-        r.curve("fig11", p0, "S-II", Some("roll"), metric::SIGMA_AW)?,
-        r.curve("fig11", p0, "S-III", Some("roll"), metric::SIGMA_AW)?,
+        k.curve("fig11", p0, "S-II", Some("roll"), metric::SIGMA_AW)?,
+        k.curve("fig11", p0, "S-III", Some("roll"), metric::SIGMA_AW)?,
     );
     let below = c2.iter().zip(&c3).filter(|(a, b)| b.1 < a.1).count();
     let worst = c2
@@ -379,7 +474,7 @@ pub fn check_claims(r: &Results) -> Result<Vec<Claim>, ReportError> {
     let mut parts = Vec::new();
     let mut holds = true;
     for s in HYDRAULIC {
-        let c = r.curve("fig11", p0, s, Some("pitch"), metric::SIGMA_AW)?;
+        let c = k.curve("fig11", p0, s, Some("pitch"), metric::SIGMA_AW)?;
         let rel = spread(&c) / c[0].1;
         holds &= rel < NEGLIGIBLE;
         parts.push(format!("{s}: spread {} % of σ_aw at p0 = 0", num(100.0 * rel)));
@@ -444,7 +539,7 @@ pub fn check_claims(r: &Results) -> Result<Vec<Claim>, ReportError> {
         measured,
         narrower == total,
     );
-    Ok(k.out)
+    Ok(k)
 }
 
 fn escape(s: &str) -> String {

@@ -21,6 +21,14 @@ pub const PAPER_FOLDERS: [(&str, &[&str]); 9] = [
     ("fig13", &["sensitivity.parquet"]),
 ];
 
+/// Study folders beyond the paper's that `dhis reproduce` also writes, read when present: the
+/// ride sweeps of Figures 11–12 with the DHIS valves in series (docs/model.md §12), which
+/// `dhis check-claims` sets beside the default layout's verdicts.
+pub const LAYOUT_FOLDERS: [(&str, &[&str]); 1] = [(SERIES_FOLDER, &["runs.parquet"])];
+
+/// The folder of Figures 11–12 under the series DHIS valve layout.
+pub const SERIES_FOLDER: &str = "fig11_12_series";
+
 /// A curve: (parameter value, metric value), ordered by the parameter.
 pub type Curve = Vec<(f64, f64)>;
 
@@ -49,7 +57,21 @@ impl Results {
                 frames.insert((study.to_string(), file.to_string()), Frame::read(&path, None)?);
             }
         }
+        for (study, files) in LAYOUT_FOLDERS {
+            for file in files {
+                let path = dir.join(study).join(file);
+                if path.is_file() {
+                    dhis_study::analysis::check_complete(&path)?;
+                    frames.insert((study.to_string(), file.to_string()), Frame::read(&path, None)?);
+                }
+            }
+        }
         Ok(Self { dir: dir.to_path_buf(), frames })
+    }
+
+    /// Whether the folder holds the Figures 11–12 sweeps under the series DHIS valve layout.
+    pub fn has_series_layout(&self) -> bool {
+        self.frames.contains_key(&(SERIES_FOLDER.to_string(), "runs.parquet".to_string()))
     }
 
     fn frame(&self, study: &str, file: &str) -> Result<&Frame, ReportError> {

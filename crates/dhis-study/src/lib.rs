@@ -38,6 +38,12 @@ pub const PAPER_STUDIES: [(&str, &str); 9] = [
     ("fig13", include_str!("../../../studies/fig13.toml")),
 ];
 
+/// Studies beyond the paper's that `dhis reproduce` runs too, so `dhis check-claims` can set
+/// the verdicts of a model option beside the default's: Figures 11–12 with the DHIS valves in
+/// series (docs/model.md §12).
+pub const LAYOUT_STUDIES: [(&str, &str); 1] =
+    [("fig11_12_series", include_str!("../../../studies/fig11_12_series.toml"))];
+
 /// The dhis version, recorded in every output file.
 pub const DHIS_VERSION: &str = env!("CARGO_PKG_VERSION");
 

@@ -61,6 +61,8 @@ pub struct RunRow {
     pub role: PointRole,
     /// Every registered parameter's value at this point, in registry order.
     pub values: Arc<[Option<f64>]>,
+    /// Every registered choice's value at this point, in registry order.
+    pub choices: Arc<[&'static str]>,
     /// Steering input (handling rows).
     pub manoeuvre_kind: &'static str,
     /// Integrator (handling rows).
@@ -93,6 +95,7 @@ enum RunField {
     Trajectory,
     Step,
     Param(usize, Parameter),
+    Choice(usize),
     ManoeuvreKind,
     IntegratorMethod,
     IntegratorRtol,
@@ -148,6 +151,8 @@ fn run_fields() -> &'static [RunField] {
                 name => {
                     if let Some(i) = params.iter().position(|p| p.name() == name) {
                         RunField::Param(i, params[i])
+                    } else if let Some(i) = schema::choice_columns().position(|c| c.name == name) {
+                        RunField::Choice(i)
                     } else if let Some(i) = HANDLING_METRICS.iter().position(|m| m.0.name == name) {
                         RunField::Handling(i)
                     } else if let Some(i) = RIDE_METRICS.iter().position(|m| m.0.name == name) {
@@ -198,6 +203,7 @@ pub fn runs_batch(study: &str, rows: &[RunRow], metadata: &[(String, String)]) -
                     _ => None,
                 }),
                 RunField::Param(i, p) => b.float(if p.is_manoeuvre() && !handling { None } else { r.values[i] }),
+                RunField::Choice(i) => b.text(r.choices.get(i).copied()),
                 RunField::ManoeuvreKind => b.text(handling.then_some(r.manoeuvre_kind)),
                 RunField::IntegratorMethod => b.text(handling.then(|| schema::integrator_values(&r.integrator).0)),
                 RunField::IntegratorRtol => {

@@ -1013,6 +1013,7 @@ struct Point {
     axis: Option<&'static str>,
     role: crate::study::PointRole,
     values: Arc<[Option<f64>]>,
+    choices: Arc<[&'static str]>,
     manoeuvre_kind: &'static str,
     setup: Result<dhis_model::Setup, String>,
 }
@@ -1036,8 +1037,9 @@ impl Point {
             .iter()
             .map(|p| assignments.iter().find(|(n, _)| *n == p.name()).map(|a| a.1).or_else(|| p.get(used)))
             .collect();
+        let choices: Arc<[&'static str]> = schema::choice_columns().map(|c| (c.get)(&used.params)).collect();
         let manoeuvre_kind = used.manoeuvre.kind();
-        Self { run: i as u64, axis, role: study.design.role(i), values, manoeuvre_kind, setup }
+        Self { run: i as u64, axis, role: study.design.role(i), values, choices, manoeuvre_kind, setup }
     }
 
     fn row(&self, study: &Study, suspension: Suspension, analysis: Analysis, mode: Option<Mode>) -> RunRow {
@@ -1049,6 +1051,7 @@ impl Point {
             axis: self.axis,
             role: self.role.clone(),
             values: self.values.clone(),
+            choices: self.choices.clone(),
             manoeuvre_kind: self.manoeuvre_kind,
             integrator: study.integrator,
             ride_settings: study.ride,

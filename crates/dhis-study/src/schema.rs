@@ -13,13 +13,14 @@ use std::fmt::Write as _;
 use std::sync::{Arc, OnceLock};
 
 use arrow::datatypes::{DataType, Field, Schema};
+use dhis_model::params::ChoiceSpec;
 use dhis_model::registry::{self, Parameter};
 use dhis_model::{HandlingMetrics, Integrator};
 use dhis_ride::RideSigma;
 
 /// Version of the layouts below, recorded in every file (`dhis.schema_version`). Raised when a
 /// column is added, removed, renamed or changes type.
-pub const SCHEMA_VERSION: &str = "2";
+pub const SCHEMA_VERSION: &str = "3";
 
 /// Metadata keys, in the Arrow schema metadata and the Parquet key-value metadata of every
 /// final file (what `pyarrow.parquet.read_schema(f).metadata` shows).
@@ -51,7 +52,7 @@ pub mod key {
 }
 
 /// The reference recorded under [`key::MODEL`].
-pub const MODEL_REFERENCE: &str = "docs/model.md §1-§11";
+pub const MODEL_REFERENCE: &str = "docs/model.md §1-§12";
 
 /// Column names of every layout. Readers use these, never string literals.
 pub mod col {
@@ -409,6 +410,16 @@ pub fn parameter_columns() -> impl Iterator<Item = Parameter> {
     registry::parameters()
 }
 
+/// The choice columns of runs.parquet (settings whose value is a name, such as
+/// `hydraulics.dhis_valves`), in registry order, after the model parameters.
+pub fn choice_columns() -> impl Iterator<Item = &'static ChoiceSpec> {
+    registry::choices()
+}
+
+fn choice_column(c: &'static ChoiceSpec) -> Column {
+    Column::new(c.name, Kind::Category, false, Unit::None, c.description)
+}
+
 /// runs.parquet.
 pub fn runs() -> &'static Layout {
     static L: OnceLock<Layout> = OnceLock::new();
@@ -452,6 +463,7 @@ pub fn runs() -> &'static Layout {
         ];
         let (model, manoeuvre): (Vec<Parameter>, Vec<Parameter>) = parameter_columns().partition(|p| !p.is_manoeuvre());
         c.extend(model.into_iter().map(parameter_column));
+        c.extend(choice_columns().map(choice_column));
         c.push(Column::new(
             col::MANOEUVRE_KIND,
             Category,
@@ -799,7 +811,9 @@ pub fn markdown() -> String {
          manoeuvre settings on ride rows, every metric of a failed run, `message` of an ok run.\n\
          - **Parameter columns** keep the dotted names of study files and `--set` \
          (`hydraulics.p0_mpa`); SQL needs them quoted (`\"hydraulics.p0_mpa\"`), Spark in \
-         backticks.\n\
+         backticks. A setting whose value is a name rather than a number (the DHIS valve layout \
+         `hydraulics.dhis_valves`, `parallel` or `series`) is a category column beside them, so \
+         results say which layout ran.\n\
          - **Storage.** zstd; assembled files hold row groups of up to 1,048,576 rows. Bytes do not \
          depend on the thread count or the number of shards.\n\n\
          ## Metadata\n\n\

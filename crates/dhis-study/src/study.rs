@@ -370,7 +370,7 @@ struct RawStudy {
     #[serde(default)]
     forbid_wheel_lift: bool,
     #[serde(default)]
-    baseline: BTreeMap<Spanned<String>, Spanned<f64>>,
+    baseline: BTreeMap<Spanned<String>, Spanned<BaselineValue>>,
     #[serde(default)]
     road: RawRoad,
     integrator: Option<Integrator>,
@@ -478,6 +478,39 @@ impl Source<'_> {
     }
 }
 
+/// A `[baseline]` value: a number for a parameter, a name for a choice
+/// (`"hydraulics.dhis_valves" = "series"`).
+#[derive(Clone, Debug)]
+enum BaselineValue {
+    Number(f64),
+    Name(String),
+}
+
+impl<'de> Deserialize<'de> for BaselineValue {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Visitor;
+        impl serde::de::Visitor<'_> for Visitor {
+            type Value = BaselineValue;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str("a number, or a name for a choice such as \"hydraulics.dhis_valves\"")
+            }
+            fn visit_f64<E>(self, v: f64) -> Result<BaselineValue, E> {
+                Ok(BaselineValue::Number(v))
+            }
+            fn visit_i64<E>(self, v: i64) -> Result<BaselineValue, E> {
+                Ok(BaselineValue::Number(v as f64))
+            }
+            fn visit_u64<E>(self, v: u64) -> Result<BaselineValue, E> {
+                Ok(BaselineValue::Number(v as f64))
+            }
+            fn visit_str<E>(self, v: &str) -> Result<BaselineValue, E> {
+                Ok(BaselineValue::Name(v.to_string()))
+            }
+        }
+        d.deserialize_any(Visitor)
+    }
+}
+
 /// "unknown parameter `name`", with the nearest valid name when one is close.
 pub fn unknown_name(name: &str) -> String {
     SetupError::Unknown { name: name.to_string(), suggestion: registry::nearest(name, registry::names()) }.to_string()
@@ -578,8 +611,21 @@ impl Study {
         // sample grid) once every key is assigned, so the order of the keys never matters.
         let mut base = Setup::default();
         for (name, value) in &raw.baseline {
-            let p = registry::find(name.get_ref()).map_err(|e| src.at(name, e))?;
-            p.set(&mut base, *value.get_ref()).map_err(|e| src.at(value, e))?;
+            match value.get_ref() {
+                BaselineValue::Number(v) => {
+                    let p = registry::find(name.get_ref()).map_err(|e| src.at(name, e))?;
+                    p.set(&mut base, *v).map_err(|e| src.at(value, e))?;
+                }
+                BaselineValue::Name(v) => {
+                    if let Ok(p) = registry::find(name.get_ref()) {
+                        let message =
+                            format!("{} takes a number in {} ({}), not \"{v}\"", p.name(), p.range(), p.unit());
+                        return Err(src.at(value, message));
+                    }
+                    let c = registry::find_choice(name.get_ref()).map_err(|e| src.at(name, e))?;
+                    c.assign(&mut base.params, v).map_err(|e| src.at(value, e))?;
+                }
+            }
         }
         base.validate().map_err(|e| src.error(src.section("baseline"), format!("baseline: {e}")))?;
         let integrator = raw.integrator.unwrap_or(Integrator::DEFAULT);
