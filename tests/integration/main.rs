@@ -10,6 +10,7 @@ mod cluster;
 mod common;
 mod gsa;
 mod model;
+mod modes;
 mod reliability;
 mod report;
 mod ride;

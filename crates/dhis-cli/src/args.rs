@@ -32,6 +32,11 @@ pub enum Command {
     /// the paper's pure bounce, roll and pitch at road class C and 50 km/h. The model is
     /// linearised about straight running; see docs/ride.md.
     Ride(RideArgs),
+    /// Modal analysis of the linearised vehicle: natural frequency, damping ratio and dominant
+    /// degree of freedom of every mode, per suspension (docs/model.md §13).
+    ///
+    /// With no arguments, lists the modes of S-I, S-II and S-III at the paper's defaults.
+    Modes(ModesArgs),
     /// Print ISO 2631-1 weighting magnitudes |W(f)| (Annex A filters), one value per line.
     Weighting(WeightingArgs),
     /// Run a study file: its design over threads, results as Parquet in one folder.
@@ -508,6 +513,45 @@ pub fn reproduce_config(a: ReproduceArgs) -> Result<ReproduceConfig> {
         overwrite: a.overwrite,
         quiet: a.quiet,
     })
+}
+
+#[derive(Args)]
+pub struct ModesArgs {
+    /// Suspensions: S-I, S-II, S-III (also s1/s2/s3, his, dhis); repeat or separate with
+    /// commas. Default: all three.
+    #[arg(long, value_name = "NAME", value_delimiter = ',')]
+    pub suspension: Vec<String>,
+    /// Override a model parameter, NAME=VALUE (repeatable; `dhis params` lists the names).
+    #[arg(long, value_name = "NAME=VALUE")]
+    pub set: Vec<String>,
+    /// Output format: md (a table per suspension) or json.
+    #[arg(long, value_enum, default_value = "md")]
+    pub format: ModesFormat,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ModesFormat {
+    /// Markdown tables.
+    Md,
+    /// For scripts.
+    Json,
+}
+
+/// A validated `dhis modes`.
+pub struct ModesConfig {
+    pub suspensions: Vec<Suspension>,
+    pub params: Params,
+    pub format: ModesFormat,
+}
+
+pub fn modes_config(a: ModesArgs) -> Result<ModesConfig> {
+    let suspensions = parse_suspensions(&a.suspension)?;
+    let mut setup = Setup::default();
+    for item in &a.set {
+        apply_set(&mut setup, item, false)?;
+    }
+    setup.params.validate().context("--set")?;
+    Ok(ModesConfig { suspensions, params: setup.params, format: a.format })
 }
 
 #[derive(Args)]

@@ -7,6 +7,7 @@
 //! SIGTERM (every finished chunk kept).
 
 mod args;
+mod modes;
 mod report;
 mod ride;
 mod signals;
@@ -23,6 +24,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         args::Command::Simulate(a) => args::simulate_config(a).map_err(Failure::Usage).and_then(|c| simulate::run(&c)),
         args::Command::Ride(a) => args::ride_config(a).map_err(Failure::Usage).and_then(|c| ride::run(&c)),
+        args::Command::Modes(a) => args::modes_config(a).map_err(Failure::Usage).and_then(|c| modes::run(&c)),
         args::Command::Weighting(a) => {
             args::weighting_config(a).map_err(Failure::Usage).map(|c| ride::print_weighting(&c))
         }

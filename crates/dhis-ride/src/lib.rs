@@ -6,6 +6,7 @@
 
 pub mod filter;
 pub mod linear;
+pub mod modes;
 pub mod response;
 pub mod ride;
 pub mod road;
@@ -14,6 +15,7 @@ pub mod weighting;
 
 pub use filter::TimeWeighting;
 pub use linear::{LinearModel, Output};
+pub use modes::{Dof, ModesError, NaturalMode, Symmetry, natural_modes};
 pub use response::{FrequencyResponse, ResponseError};
 pub use ride::{Mode, PsdPoint, Ride, RideError, RideGrid, RideSettings, RideSigma};
 pub use road::{RoadClass, RoadProfile};
