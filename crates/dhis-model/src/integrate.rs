@@ -1,8 +1,9 @@
 //! Time integrators: fixed-step classical RK4 (the paper's method and the reference) and the
 //! adaptive Dormand–Prince 5(4) pair with its fourth-order dense output.
 //!
-//! Both report the solution on a uniform sample grid t_k = t0 + k Δt through an observer, so
-//! metrics computed from the samples do not depend on where the adaptive steps fell.
+//! Both report every accepted step with its continuous extension (see [`Segment`]) and, when the
+//! observer wants them, the solution on a uniform sample grid t_k = t0 + k Δt, so time series do
+//! not depend on where the adaptive steps fell.
 
 use std::fmt;
 
@@ -231,6 +232,90 @@ fn all_finite<const N: usize>(y: &[f64; N]) -> bool {
     y.iter().all(|v| v.is_finite())
 }
 
+/// One accepted step [t, t + h] and its continuous extension: the fourth-order dense output
+/// of DOPRI5, or the cubic Hermite interpolant of the step's end values and slopes for RK4.
+/// Components are interpolated on demand, so a reader pays only for what it reads.
+#[derive(Clone, Copy)]
+pub struct Segment<'a, const N: usize> {
+    /// Start time, s.
+    pub t: f64,
+    /// Step, s.
+    pub h: f64,
+    /// State at the start and at the end.
+    pub y0: &'a [f64; N],
+    /// State at the end.
+    pub y1: &'a [f64; N],
+    /// Derivative at the start.
+    pub f0: &'a [f64; N],
+    /// Derivative at the end.
+    pub f1: &'a [f64; N],
+    /// DOPRI5 stages (for the fifth dense coefficient), `None` for RK4.
+    stages: Option<&'a [[f64; N]; 7]>,
+}
+
+impl<const N: usize> Segment<'_, N> {
+    /// End time, s.
+    pub fn t_end(&self) -> f64 {
+        self.t + self.h
+    }
+
+    /// The step fraction θ of time `t`, clamped to [0, 1].
+    pub fn theta(&self, t: f64) -> f64 {
+        ((t - self.t) / self.h).clamp(0.0, 1.0)
+    }
+
+    #[inline]
+    fn coefficients(&self, i: usize) -> [f64; 5] {
+        let h = self.h;
+        let dy = self.y1[i] - self.y0[i];
+        let bspl = h * self.f0[i] - dy;
+        let r4 = match self.stages {
+            Some(k) => h * (D1 * k[0][i] + D3 * k[2][i] + D4 * k[3][i] + D5 * k[4][i] + D6 * k[5][i] + D7 * k[6][i]),
+            None => 0.0,
+        };
+        [self.y0[i], dy, bspl, dy - h * self.f1[i] - bspl, r4]
+    }
+
+    /// Component `i` of the state at step fraction `th`.
+    #[inline]
+    pub fn value(&self, i: usize, th: f64) -> f64 {
+        let r = self.coefficients(i);
+        let th1 = 1.0 - th;
+        r[0] + th * (r[1] + th1 * (r[2] + th * (r[3] + th1 * r[4])))
+    }
+
+    /// Component `i` of the derivative at step fraction `th`.
+    #[inline]
+    pub fn derivative(&self, i: usize, th: f64) -> f64 {
+        let r = self.coefficients(i);
+        let th1 = 1.0 - th;
+        (r[1] + (1.0 - 2.0 * th) * r[2] + th * (2.0 - 3.0 * th) * r[3] + 2.0 * th * th1 * (1.0 - 2.0 * th) * r[4])
+            / self.h
+    }
+}
+
+/// What an integration reports: the uniform sample grid (when wanted) and every accepted step.
+pub trait Observer<const N: usize> {
+    /// Whether [`Observer::sample`] should be called on the sample grid. Sampling interpolates
+    /// every state, so a reader that needs only the steps says no.
+    fn wants_samples(&self) -> bool {
+        true
+    }
+    /// The solution at sample time `t`.
+    fn sample(&mut self, _t: f64, _y: &[f64; N], _dy: &[f64; N]) {}
+    /// An accepted step; `prev` is the step before it (none for the first), adjacent in time.
+    fn step(&mut self, _prev: Option<&Segment<'_, N>>, _cur: &Segment<'_, N>) {}
+}
+
+/// An observer of the sample grid only.
+struct Samples<F>(F);
+
+impl<const N: usize, F: FnMut(f64, &[f64; N], &[f64; N])> Observer<N> for Samples<F> {
+    fn sample(&mut self, t: f64, y: &[f64; N], dy: &[f64; N]) {
+        (self.0)(t, y, dy)
+    }
+}
+
 /// Integrates with `method` from `y0`, calling `observe(t, y, ẏ)` at every sample time.
 /// `scales` sets the adaptive integrator's absolute tolerances (ignored by RK4).
 pub fn integrate<const N: usize, S: OdeSystem<N>>(
@@ -240,6 +325,19 @@ pub fn integrate<const N: usize, S: OdeSystem<N>>(
     span: &Span<'_>,
     scales: &[f64; N],
     observe: impl FnMut(f64, &[f64; N], &[f64; N]),
+) -> Result<IntegrationStats, IntegrateError<S::Failure>> {
+    integrate_observed(method, sys, y0, span, scales, &mut Samples(observe))
+}
+
+/// Integrates with `method` from `y0`, reporting samples and accepted steps to `observer`.
+/// The steps taken do not depend on what the observer reads.
+pub fn integrate_observed<const N: usize, S: OdeSystem<N>>(
+    method: Integrator,
+    sys: &mut S,
+    y0: &[f64; N],
+    span: &Span<'_>,
+    scales: &[f64; N],
+    observe: &mut impl Observer<N>,
 ) -> Result<IntegrationStats, IntegrateError<S::Failure>> {
     if !(span.sample_interval > 0.0 && span.t_end > span.t0) {
         return Err(SetupError::EmptySpan { t0: span.t0, t_end: span.t_end, interval: span.sample_interval }.into());
@@ -256,7 +354,7 @@ fn rk4<const N: usize, S: OdeSystem<N>>(
     y0: &[f64; N],
     span: &Span<'_>,
     h: f64,
-    mut observe: impl FnMut(f64, &[f64; N], &[f64; N]),
+    observe: &mut impl Observer<N>,
 ) -> Result<IntegrationStats, IntegrateError<S::Failure>> {
     let per_sample = span.sample_interval / h;
     let m = per_sample.round();
@@ -266,24 +364,44 @@ fn rk4<const N: usize, S: OdeSystem<N>>(
     let m = m as u64;
     let n_steps = span.samples() * m;
     let mut stats = IntegrationStats::default();
-    let mut y = *y0;
-    let (mut k1, mut k2, mut k3, mut k4) = ([0.0; N], [0.0; N], [0.0; N], [0.0; N]);
+    let samples = observe.wants_samples();
+    // Three rotating slots of state and slope, so the step observer sees this step and the one
+    // before without copies.
+    let mut ys = [*y0; 3];
+    let mut fs = [[0.0; N]; 3];
+    let (mut k2, mut k3, mut k4) = ([0.0; N], [0.0; N], [0.0; N]);
     let mut tmp = [0.0; N];
     let sys_err = IntegrateError::System;
     for n in 0..=n_steps {
+        let (prev2, prev, cur) = (((n + 1) % 3) as usize, ((n + 2) % 3) as usize, (n % 3) as usize);
         // Times from the step index, so no rounding drifts into the sample grid.
         let t = span.t0 + n as f64 * h;
-        sys.rhs(t, &y, &mut k1).map_err(sys_err)?;
+        sys.rhs(t, &ys[cur], &mut fs[cur]).map_err(sys_err)?;
         stats.rhs_evals += 1;
-        if !all_finite(&k1) {
+        if !all_finite(&fs[cur]) {
             return Err(IntegrateError::NonFinite { t });
         }
-        if n % m == 0 {
-            observe(span.sample_time(n / m), &y, &k1);
+        if samples && n % m == 0 {
+            observe.sample(span.sample_time(n / m), &ys[cur], &fs[cur]);
+        }
+        if n >= 1 {
+            let seg = |a: usize, b: usize, n: u64| Segment {
+                t: span.t0 + n as f64 * h,
+                h,
+                y0: &ys[a],
+                y1: &ys[b],
+                f0: &fs[a],
+                f1: &fs[b],
+                stages: None,
+            };
+            let before = (n >= 2).then(|| seg(prev2, prev, n - 2));
+            observe.step(before.as_ref(), &seg(prev, cur, n - 1));
         }
         if n == n_steps {
             break;
         }
+        let next = ((n + 1) % 3) as usize;
+        let (y, k1) = (ys[cur], &fs[cur]);
         for i in 0..N {
             tmp[i] = y[i] + 0.5 * h * k1[i];
         }
@@ -296,12 +414,14 @@ fn rk4<const N: usize, S: OdeSystem<N>>(
             tmp[i] = y[i] + h * k3[i];
         }
         sys.rhs(t + h, &tmp, &mut k4).map_err(sys_err)?;
+        let k1 = fs[cur];
+        let y_next = &mut ys[next];
         for i in 0..N {
-            y[i] += h / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+            y_next[i] = y[i] + h / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
         }
         stats.rhs_evals += 3;
         stats.steps += 1;
-        if !all_finite(&y) {
+        if !all_finite(y_next) {
             return Err(IntegrateError::NonFinite { t: t + h });
         }
     }
@@ -367,7 +487,7 @@ fn dopri5<const N: usize, S: OdeSystem<N>>(
     span: &Span<'_>,
     rtol: f64,
     scales: &[f64; N],
-    mut observe: impl FnMut(f64, &[f64; N], &[f64; N]),
+    observe: &mut impl Observer<N>,
 ) -> Result<IntegrationStats, IntegrateError<S::Failure>> {
     let mut stats = IntegrationStats::default();
     let limit = max_steps(span.t_end - span.t0);
@@ -378,19 +498,26 @@ fn dopri5<const N: usize, S: OdeSystem<N>>(
     ends.push(span.t_end);
     let h_max = (span.t_end - span.t0) / 8.0;
 
+    let samples = observe.wants_samples();
     let mut t = span.t0;
-    let mut y = *y0;
-    let mut k = [[0.0; N]; 7];
+    // Two buffers of (start state, end state, stages) used in turn, so the step observer sees
+    // this step and the one before it without copies.
+    let mut ys = [*y0; 2];
+    let mut ys_new = [[0.0; N]; 2];
+    let mut ks = [[[0.0; N]; 7]; 2];
+    let mut b = 0;
+    let mut prev: Option<(f64, f64)> = None;
     let mut tmp = [0.0; N];
-    let mut y_new = [0.0; N];
     let mut h = span.sample_interval.min(1e-3).min(h_max);
     let mut last_rejected = false;
     for &seg_end in &ends {
         // Restart the FSAL stage at every breakpoint: the derivative may jump there.
-        sys.rhs(t, &y, &mut k[0]).map_err(IntegrateError::System)?;
+        sys.rhs(t, &ys[b], &mut ks[b][0]).map_err(IntegrateError::System)?;
         stats.rhs_evals += 1;
         if next_sample == 0 {
-            observe(span.t0, &y, &k[0]);
+            if samples {
+                observe.sample(span.t0, &ys[b], &ks[b][0]);
+            }
             next_sample = 1;
         }
         while t < seg_end {
@@ -399,7 +526,8 @@ fn dopri5<const N: usize, S: OdeSystem<N>>(
             }
             let last = t + h >= seg_end - 1e-12 * seg_end.abs().max(1.0);
             let h_step = if last { seg_end - t } else { h };
-            match dopri_stages(sys, t, &y, h_step, &mut k, &mut tmp, &mut y_new, &mut stats) {
+            let (y, k, y_new) = (&ys[b], &mut ks[b], &mut ys_new[b]);
+            match dopri_stages(sys, t, y, h_step, k, &mut tmp, y_new, &mut stats) {
                 Ok(()) => {}
                 Err(e) => {
                     // A trial state past the model's range (gas exhausted) may be the step's
@@ -434,7 +562,7 @@ fn dopri5<const N: usize, S: OdeSystem<N>>(
             if err <= 1.0 {
                 let t_new = if last { seg_end } else { t + h_step };
                 // Samples inside (t, t_new] from the continuous extension.
-                if next_sample <= n_samples && span.sample_time(next_sample) <= t_new + 1e-12 {
+                if samples && next_sample <= n_samples && span.sample_time(next_sample) <= t_new + 1e-12 {
                     let mut r = [[0.0; N]; 5];
                     for i in 0..N {
                         let dy = y_new[i] - y[i];
@@ -459,17 +587,34 @@ fn dopri5<const N: usize, S: OdeSystem<N>>(
                                 + 2.0 * th * th1 * (1.0 - 2.0 * th) * r[4][i])
                                 / h_step;
                         }
-                        observe(ts, &ys, &dys);
+                        observe.sample(ts, &ys, &dys);
+                        next_sample += 1;
+                    }
+                } else if !samples {
+                    while next_sample <= n_samples && span.sample_time(next_sample) <= t_new + 1e-12 {
                         next_sample += 1;
                     }
                 }
-                t = t_new;
-                y = y_new;
-                k[0] = k[6];
-                stats.steps += 1;
-                if !all_finite(&y) {
-                    return Err(IntegrateError::NonFinite { t });
+                if !all_finite(y_new) {
+                    return Err(IntegrateError::NonFinite { t: t_new });
                 }
+                let seg = |b: usize, t: f64, h: f64| Segment {
+                    t,
+                    h,
+                    y0: &ys[b],
+                    y1: &ys_new[b],
+                    f0: &ks[b][0],
+                    f1: &ks[b][6],
+                    stages: Some(&ks[b]),
+                };
+                let before = prev.map(|(t, h)| seg(1 - b, t, h));
+                observe.step(before.as_ref(), &seg(b, t, h_step));
+                prev = Some((t, h_step));
+                ys[1 - b] = ys_new[b];
+                ks[1 - b][0] = ks[b][6];
+                b = 1 - b;
+                t = t_new;
+                stats.steps += 1;
                 let grow = if last_rejected { fac.min(1.0) } else { fac };
                 last_rejected = false;
                 // Keep the proposed step if this one was shortened to land on the breakpoint.
