@@ -1,9 +1,14 @@
-//! Handling runs (docs/model.md §8): integrate a manoeuvre, sample the signals a user plots and
-//! reduce them to the paper's metrics.
+//! Handling runs (docs/model.md §8): integrate a manoeuvre, reduce it to the paper's metrics and,
+//! when asked, sample the signals a user plots.
+
+use std::cell::Cell;
 
 use serde::{Deserialize, Serialize};
 
-use crate::integrate::{IntegrateError, IntegrationStats, Integrator, OdeSystem, Span, integrate};
+use crate::hydraulics::GasExhausted;
+use crate::integrate::{
+    IntegrateError, IntegrationStats, Integrator, Observer, OdeSystem, Segment, Span, integrate_observed,
+};
 use crate::manoeuvre::{Manoeuvre, Steering};
 use crate::model::{Inputs, Model, ModelFailure, N_STATES, State, idx};
 
@@ -35,6 +40,29 @@ impl<E: Excitation> OdeSystem<N_STATES> for VehicleOde<'_, E> {
     fn rhs(&mut self, t: f64, y: &State, dy: &mut State) -> Result<(), ModelFailure> {
         let inputs = self.excitation.at(t);
         self.model.evaluate(t, y, &inputs, dy).map(|_| ())
+    }
+}
+
+/// The vehicle as an ODE system that also keeps the lowest chamber pressure of its last
+/// evaluation, for the metrics at step ends.
+struct MetricOde<'a> {
+    model: &'a Model,
+    excitation: Steering<'a>,
+    hydraulic: bool,
+    last_p_min: &'a Cell<f64>,
+}
+
+impl OdeSystem<N_STATES> for MetricOde<'_> {
+    type Failure = ModelFailure;
+
+    #[inline]
+    fn rhs(&mut self, t: f64, y: &State, dy: &mut State) -> Result<(), ModelFailure> {
+        let inputs = self.excitation.at(t);
+        let ev = self.model.evaluate(t, y, &inputs, dy)?;
+        if self.hydraulic {
+            self.last_p_min.set(ev.hydraulic.min_chamber_pressure());
+        }
+        Ok(())
     }
 }
 
@@ -92,7 +120,7 @@ pub struct HandlingMetrics {
     pub ltr_peak: f64,
     /// Lowest chamber pressure, MPa; `None` for S-I.
     pub min_chamber_pressure_mpa: Option<f64>,
-    /// Whether any wheel lifted at any sample.
+    /// Whether any wheel lifted at any time.
     pub wheel_lift: bool,
 }
 
@@ -194,12 +222,100 @@ impl Model {
     }
 }
 
-/// Running maximum and minimum of one uniformly sampled signal, each refined by the vertex of
-/// the parabola through a local extremum and its two neighbours. Peaks then carry an error of
-/// order (ω Δt)⁴ instead of (ω Δt)², so coarse sample grids still give accurate metrics.
+/// The signals the metrics reduce (docs/model.md §8), as indices into [`Model::metric_signals`].
+mod signal {
+    /// Roll angle φ, rad.
+    pub const ROLL: usize = 0;
+    /// Vertical force of tyre 1, N (clamped at zero).
+    pub const FTZ1: usize = 1;
+    /// Lateral acceleration at the sprung CG, m/s².
+    pub const AY: usize = 2;
+    /// Yaw rate, rad/s.
+    pub const R: usize = 3;
+    /// Load transfer ratio.
+    pub const LTR: usize = 4;
+    /// Lowest chamber pressure, Pa (hydraulic suspensions only).
+    pub const P_MIN: usize = 5;
+    /// Lowest unclamped vertical tyre force F_z0 − k_t Δz − c_t Δż, N: a wheel lifts below zero.
+    pub const FZ_MIN: usize = 6;
+    /// How many.
+    pub const COUNT: usize = 7;
+}
+
+/// States each signal reads: (values, derivatives).
+fn signal_inputs(k: usize) -> (&'static [usize], &'static [usize]) {
+    const WHEELS: [usize; 8] = [idx::ZU, idx::ZU + 1, idx::ZU + 2, idx::ZU + 3, idx::ZU_DOT, 16, 17, 18];
+    const STRUTS: [usize; 16] = [
+        idx::ZS,
+        idx::PHI,
+        idx::THETA,
+        idx::ZU,
+        idx::ZU + 1,
+        idx::ZU + 2,
+        idx::ZU + 3,
+        idx::ZS_DOT,
+        idx::PHI_DOT,
+        idx::THETA_DOT,
+        idx::ZU_DOT,
+        16,
+        17,
+        18,
+        idx::XH,
+        idx::XH + 1,
+    ];
+    match k {
+        signal::ROLL => (&[idx::PHI], &[]),
+        signal::FTZ1 => (&[idx::ZU, idx::ZU_DOT], &[]),
+        signal::AY => (&[idx::R], &[idx::V, idx::PHI_DOT]),
+        signal::R => (&[idx::R], &[]),
+        signal::LTR | signal::FZ_MIN => (&WHEELS, &[]),
+        _ => (&STRUTS, &[]),
+    }
+}
+
+impl Model {
+    /// Unclamped vertical force of tyre `i` on a flat road, N.
+    #[inline]
+    fn tyre_load_unclamped(&self, i: usize, y: &State) -> f64 {
+        self.fz0[i] - self.k_t_of(i) * y[idx::ZU + i] - self.c_t_of(i) * y[idx::ZU_DOT + i]
+    }
+
+    #[inline]
+    fn k_t_of(&self, i: usize) -> f64 {
+        self.tyre_rates(i).0
+    }
+
+    #[inline]
+    fn c_t_of(&self, i: usize) -> f64 {
+        self.tyre_rates(i).1
+    }
+
+    /// Signal `k` of [`signal`] on a flat road, from a state and its derivative; each equals the
+    /// corresponding field of [`Model::sample`].
+    fn metric_signal(&self, k: usize, y: &State, dy: &State) -> Result<f64, GasExhausted> {
+        Ok(match k {
+            signal::ROLL => y[idx::PHI],
+            signal::FTZ1 => self.tyre_load_unclamped(0, y).max(0.0),
+            signal::AY => self.cg_acceleration(y, dy)[1],
+            signal::R => y[idx::R],
+            signal::LTR => {
+                let fz: [f64; 4] = std::array::from_fn(|i| self.tyre_load_unclamped(i, y).max(0.0));
+                let total = fz.iter().sum::<f64>();
+                if total > 0.0 { (fz[0] + fz[2] - fz[1] - fz[3]) / total } else { 0.0 }
+            }
+            signal::P_MIN => self.strut_forces(y)?.1.min_chamber_pressure(),
+            _ => (0..4).map(|i| self.tyre_load_unclamped(i, y)).fold(f64::INFINITY, f64::min),
+        })
+    }
+}
+
+/// Running extremes of one signal over the step ends, with every local extremum of the step
+/// ends refined on the continuous solution of the two steps around it. (A signal whose extremum
+/// lies inside a step has a discrete extremum at one of that step's ends.)
 #[derive(Clone, Copy)]
 struct Envelope {
-    prev: [f64; 2],
+    /// The last two step ends (time, value).
+    prev: [(f64, f64); 2],
     seen: u8,
     max: f64,
     min: f64,
@@ -207,28 +323,7 @@ struct Envelope {
 
 impl Envelope {
     fn new() -> Self {
-        Self { prev: [0.0; 2], seen: 0, max: f64::NEG_INFINITY, min: f64::INFINITY }
-    }
-
-    fn add(&mut self, c: f64) {
-        self.max = self.max.max(c);
-        self.min = self.min.min(c);
-        if self.seen >= 2 {
-            let [a, b] = self.prev;
-            let curvature = a - 2.0 * b + c;
-            let is_max = b >= a && b >= c && curvature < 0.0;
-            let is_min = b <= a && b <= c && curvature > 0.0;
-            if is_max || is_min {
-                let vertex = b - (a - c) * (a - c) / (8.0 * curvature);
-                if is_max {
-                    self.max = self.max.max(vertex);
-                } else {
-                    self.min = self.min.min(vertex);
-                }
-            }
-        }
-        self.prev = [self.prev[1], c];
-        self.seen = self.seen.saturating_add(1);
+        Self { prev: [(0.0, 0.0); 2], seen: 0, max: f64::NEG_INFINITY, min: f64::INFINITY }
     }
 
     fn half_span(&self) -> f64 {
@@ -240,57 +335,271 @@ impl Envelope {
     }
 }
 
+/// The largest of `sign · s(t)` on [x0, x2], given s at x0 < x1 < x2 with the middle value the
+/// largest: successive parabolic interpolation on the bracket (bisecting the larger part when a
+/// vertex falls outside it) until the vertex moves less than 1e-5 of the bracket, which leaves
+/// the peak value within about 1e-9 of the bump it refines.
+fn refine_peak(
+    sign: f64,
+    mut s: impl FnMut(f64) -> Result<f64, GasExhausted>,
+    p: [(f64, f64); 3],
+) -> Result<(f64, f64), GasExhausted> {
+    let [(mut x0, f0), (mut x1, f1), (mut x2, f2)] = p;
+    let (mut f0, mut f1, mut f2) = (sign * f0, sign * f1, sign * f2);
+    let tol = 1e-5 * (x2 - x0);
+    for _ in 0..10 {
+        let (d0, d2) = (x1 - x0, x1 - x2);
+        let num = d0 * d0 * (f1 - f2) - d2 * d2 * (f1 - f0);
+        let den = d0 * (f1 - f2) - d2 * (f1 - f0);
+        let mut x = if den != 0.0 { x1 - 0.5 * num / den } else { f64::NAN };
+        if !(x > x0 && x < x2) {
+            x = if x1 - x0 > x2 - x1 { 0.5 * (x0 + x1) } else { 0.5 * (x1 + x2) };
+        } else if (x - x1).abs() < tol {
+            break;
+        }
+        let fx = sign * s(x)?;
+        if fx >= f1 {
+            if x < x1 {
+                (x2, f2) = (x1, f1);
+            } else {
+                (x0, f0) = (x1, f1);
+            }
+            (x1, f1) = (x, fx);
+        } else if x < x1 {
+            (x0, f0) = (x, fx);
+        } else {
+            (x2, f2) = (x, fx);
+        }
+    }
+    Ok((x1, sign * f1))
+}
+
 struct Extremes {
-    roll: Envelope,
-    ftz1: Envelope,
-    ay: Envelope,
-    r: Envelope,
-    ltr: Envelope,
-    p_min: Envelope,
+    env: [Envelope; signal::COUNT],
+    hydraulic: bool,
     lift_at: Option<f64>,
 }
 
 impl Extremes {
-    fn new() -> Self {
-        let e = Envelope::new();
-        Self { roll: e, ftz1: e, ay: e, r: e, ltr: e, p_min: e, lift_at: None }
+    fn new(hydraulic: bool) -> Self {
+        Self { env: [Envelope::new(); signal::COUNT], hydraulic, lift_at: None }
     }
 
-    fn add(&mut self, s: &Sample) {
-        self.roll.add(s.roll_rad);
-        self.ftz1.add(s.tyre_vertical_n[0]);
-        self.ay.add(s.lateral_acc_m_s2);
-        self.r.add(s.yaw_rate_rad_s);
-        self.ltr.add(s.ltr);
-        self.p_min.add(s.min_chamber_pressure_pa);
-        if s.wheel_lift && self.lift_at.is_none() {
-            self.lift_at = Some(s.t_s);
+    /// Adds the step end at `t` with signal values `v`; `segs` are the steps around the previous
+    /// end (before it, after it), through which its local extrema are refined.
+    fn add(
+        &mut self,
+        model: &Model,
+        t: f64,
+        v: &[f64; signal::COUNT],
+        segs: Option<(&Segment<'_, N_STATES>, &Segment<'_, N_STATES>)>,
+    ) -> Result<(), GasExhausted> {
+        for (k, &c) in v.iter().enumerate() {
+            if k == signal::P_MIN && !self.hydraulic {
+                continue;
+            }
+            let e = &mut self.env[k];
+            e.max = e.max.max(c);
+            e.min = e.min.min(c);
+            if k == signal::FZ_MIN && c < 0.0 && self.lift_at.is_none() {
+                // Lift at this step end: find where the force crossed zero inside the step.
+                self.lift_at = Some(match segs {
+                    Some((_, cur)) => zero_crossing(model, cur, e.prev[1], (t, c))?,
+                    None => t,
+                });
+            }
+            let e = &mut self.env[k];
+            if let (Some((before, after)), true) = (segs, e.seen >= 2) {
+                let [(ta, a), (tb, b)] = e.prev;
+                let bump = (b - a).abs().max((b - c).abs());
+                let is_max = b >= a && b >= c && (b > a || b > c);
+                let is_min = b <= a && b <= c && (b < a || b < c);
+                // Refine only an extremum that could reach the running one.
+                let (want_max, want_min) = match k {
+                    signal::P_MIN => (false, is_min && b - 4.0 * bump <= e.min),
+                    signal::FZ_MIN => (false, is_min && self.lift_at.is_none() && b - 4.0 * bump < 0.0),
+                    _ => (is_max && b + 4.0 * bump >= e.max, is_min && b - 4.0 * bump <= e.min),
+                };
+                if want_max || want_min {
+                    let sign = if want_max { 1.0 } else { -1.0 };
+                    let s = |t: f64| signal_at(model, k, if t <= tb { before } else { after }, t);
+                    let (tp, peak) = refine_peak(sign, s, [(ta, a), (tb, b), (t, c)])?;
+                    let e = &mut self.env[k];
+                    if want_max {
+                        e.max = e.max.max(peak);
+                    } else {
+                        e.min = e.min.min(peak);
+                    }
+                    if k == signal::FZ_MIN && peak < 0.0 && self.lift_at.is_none() {
+                        let seg = if tp <= tb { before } else { after };
+                        let start = if tp <= tb { (ta, a) } else { (tb, b) };
+                        self.lift_at = Some(zero_crossing(model, seg, start, (tp, peak))?);
+                    }
+                }
+            }
+            let e = &mut self.env[k];
+            e.prev = [e.prev[1], (t, c)];
+            e.seen = e.seen.saturating_add(1);
         }
+        Ok(())
     }
 
-    fn metrics(&self, hydraulic: bool, fz0: f64) -> HandlingMetrics {
+    fn metrics(&self, fz0: f64) -> HandlingMetrics {
+        let e = &self.env;
+        let ftz1 = &e[signal::FTZ1];
         HandlingMetrics {
-            roll_amplitude_deg: self.roll.half_span().to_degrees(),
-            roll_peak_deg: self.roll.peak_abs().to_degrees(),
-            ftz1_amplitude_n: self.ftz1.half_span(),
-            ftz1_peak_deviation_n: (self.ftz1.max - fz0).abs().max((self.ftz1.min - fz0).abs()),
-            lateral_acc_peak_m_s2: self.ay.peak_abs(),
-            yaw_rate_peak_deg_s: self.r.peak_abs().to_degrees(),
-            ltr_peak: self.ltr.peak_abs(),
-            min_chamber_pressure_mpa: hydraulic.then_some(self.p_min.min * 1e-6),
+            roll_amplitude_deg: e[signal::ROLL].half_span().to_degrees(),
+            roll_peak_deg: e[signal::ROLL].peak_abs().to_degrees(),
+            ftz1_amplitude_n: ftz1.half_span(),
+            ftz1_peak_deviation_n: (ftz1.max - fz0).abs().max((ftz1.min - fz0).abs()),
+            lateral_acc_peak_m_s2: e[signal::AY].peak_abs(),
+            yaw_rate_peak_deg_s: e[signal::R].peak_abs().to_degrees(),
+            ltr_peak: e[signal::LTR].peak_abs(),
+            min_chamber_pressure_mpa: self.hydraulic.then_some(e[signal::P_MIN].min * 1e-6),
             wheel_lift: self.lift_at.is_some(),
         }
     }
 }
 
+/// Signal `k` at time `t` inside `seg`, reading only the states it needs.
+fn signal_at(model: &Model, k: usize, seg: &Segment<'_, N_STATES>, t: f64) -> Result<f64, GasExhausted> {
+    let th = seg.theta(t);
+    let (values, rates) = signal_inputs(k);
+    let (mut y, mut dy) = ([0.0; N_STATES], [0.0; N_STATES]);
+    for &i in values {
+        y[i] = seg.value(i, th);
+    }
+    for &i in rates {
+        dy[i] = seg.derivative(i, th);
+    }
+    model.metric_signal(k, &y, &dy)
+}
+
+/// Where the lowest tyre force crosses zero between `a` (≥ 0) and `b` (< 0) inside `seg`, by
+/// bisection to 1 µs.
+fn zero_crossing(
+    model: &Model,
+    seg: &Segment<'_, N_STATES>,
+    a: (f64, f64),
+    b: (f64, f64),
+) -> Result<f64, GasExhausted> {
+    let (mut lo, mut hi) = (a.0.max(seg.t), b.0);
+    if a.1 < 0.0 {
+        return Ok(lo);
+    }
+    while hi - lo > 1e-6 {
+        let mid = 0.5 * (lo + hi);
+        if signal_at(model, signal::FZ_MIN, seg, mid)? < 0.0 {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    Ok(hi)
+}
+
+/// The observer of a handling run: metrics from the steps, samples only when someone keeps them.
+struct HandlingObserver<'a, F> {
+    model: &'a Model,
+    steering: Steering<'a>,
+    /// The lowest chamber pressure of the last evaluation of the equations of motion, Pa.
+    last_p_min: &'a Cell<f64>,
+    ext: Extremes,
+    on_sample: Option<F>,
+    failure: Option<ModelFailure>,
+}
+
+impl<F: FnMut(&Sample)> Observer<N_STATES> for HandlingObserver<'_, F> {
+    fn wants_samples(&self) -> bool {
+        self.on_sample.is_some()
+    }
+
+    fn sample(&mut self, t: f64, y: &State, dy: &State) {
+        if self.failure.is_some() {
+            return;
+        }
+        match self.model.sample(t, y, dy, &self.steering.at(t)) {
+            Ok(s) => {
+                if let Some(f) = self.on_sample.as_mut() {
+                    f(&s);
+                }
+            }
+            Err(e) => self.failure = Some(e),
+        }
+    }
+
+    fn step(&mut self, prev: Option<&Segment<'_, N_STATES>>, cur: &Segment<'_, N_STATES>) {
+        if self.failure.is_some() {
+            return;
+        }
+        let model = self.model;
+        // At a step end the last evaluation of the equations of motion was at that end (the
+        // FSAL stage of DOPRI5, the first stage of the next RK4 step): take its lowest chamber
+        // pressure instead of evaluating the gas laws again.
+        let p_min = self.last_p_min.get();
+        let signals = |y: &State, dy: &State, p_min: Option<f64>| -> Result<[f64; signal::COUNT], GasExhausted> {
+            let fz: [f64; 4] = std::array::from_fn(|i| model.tyre_load_unclamped(i, y));
+            let clamped = fz.map(|f| f.max(0.0));
+            let total = clamped.iter().sum::<f64>();
+            let mut v = [0.0; signal::COUNT];
+            v[signal::ROLL] = y[idx::PHI];
+            v[signal::FTZ1] = clamped[0];
+            v[signal::AY] = model.cg_acceleration(y, dy)[1];
+            v[signal::R] = y[idx::R];
+            v[signal::LTR] =
+                if total > 0.0 { (clamped[0] + clamped[2] - clamped[1] - clamped[3]) / total } else { 0.0 };
+            v[signal::FZ_MIN] = fz.iter().copied().fold(f64::INFINITY, f64::min);
+            if model.hydraulic().is_some() {
+                v[signal::P_MIN] = match p_min {
+                    Some(p) => p,
+                    None => model.metric_signal(signal::P_MIN, y, dy)?,
+                };
+            }
+            Ok(v)
+        };
+        let result = (|| {
+            if prev.is_none() {
+                self.ext.add(model, cur.t, &signals(cur.y0, cur.f0, None)?, None)?;
+            }
+            let t1 = cur.t_end();
+            self.ext.add(model, t1, &signals(cur.y1, cur.f1, Some(p_min))?, prev.map(|p| (p, cur)))
+        })();
+        if let Err(gas) = result {
+            self.failure = Some(ModelFailure::GasExhausted { t_s: cur.t, gas });
+        }
+    }
+}
+
 /// Runs `manoeuvre` from static equilibrium (or from `y0`), calling `on_sample` for every
-/// sample. A failure inside the run is reported in the status, never as a panic or NaN.
+/// sample of the manoeuvre's grid. A failure inside the run is reported in the status, never as
+/// a panic or NaN. The metrics are those of [`run_handling_metrics`], whatever is sampled.
 pub fn run_handling(
     model: &Model,
     manoeuvre: &Manoeuvre,
     integrator: Integrator,
     y0: Option<&State>,
-    mut on_sample: impl FnMut(&Sample),
+    on_sample: impl FnMut(&Sample),
+) -> HandlingRun {
+    run(model, manoeuvre, integrator, y0, Some(on_sample))
+}
+
+/// Runs `manoeuvre` for its metrics only: no time series is sampled, the extremes come from the
+/// integrator's steps and their continuous extension (docs/model.md §8).
+pub fn run_handling_metrics(
+    model: &Model,
+    manoeuvre: &Manoeuvre,
+    integrator: Integrator,
+    y0: Option<&State>,
+) -> HandlingRun {
+    run(model, manoeuvre, integrator, y0, None::<fn(&Sample)>)
+}
+
+fn run(
+    model: &Model,
+    manoeuvre: &Manoeuvre,
+    integrator: Integrator,
+    y0: Option<&State>,
+    on_sample: Option<impl FnMut(&Sample)>,
 ) -> HandlingRun {
     let steering = manoeuvre.steering(model.i_sw);
     let breakpoints = manoeuvre.breakpoints();
@@ -300,22 +609,20 @@ pub fn run_handling(
         sample_interval: manoeuvre.sample_interval_s,
         breakpoints: &breakpoints,
     };
-    let mut ode = VehicleOde { model, excitation: steering };
-    let mut ext = Extremes::new();
-    let mut sample_failure = None;
+    let last_p_min = Cell::new(f64::NAN);
+    let hydraulic = model.hydraulic().is_some();
+    let mut ode = MetricOde { model, excitation: steering, hydraulic, last_p_min: &last_p_min };
+    let mut obs = HandlingObserver {
+        model,
+        steering,
+        last_p_min: &last_p_min,
+        ext: Extremes::new(hydraulic),
+        on_sample,
+        failure: None,
+    };
     let y_start = y0.copied().unwrap_or([0.0; N_STATES]);
-    let result = integrate(integrator, &mut ode, &y_start, &span, &model.state_scales(), |t, y, dy| {
-        if sample_failure.is_some() {
-            return;
-        }
-        match model.sample(t, y, dy, &steering.at(t)) {
-            Ok(s) => {
-                ext.add(&s);
-                on_sample(&s);
-            }
-            Err(e) => sample_failure = Some(e),
-        }
-    });
+    let result = integrate_observed(integrator, &mut ode, &y_start, &span, &model.state_scales(), &mut obs);
+    let (ext, sample_failure) = (obs.ext, obs.failure);
     let failure = match (result, sample_failure) {
         (Err(e), _) => Err(match e {
             IntegrateError::System(f) => f.to_string(),
@@ -335,7 +642,7 @@ pub fn run_handling(
             stats: IntegrationStats::default(),
         },
         Ok(stats) => {
-            let metrics = ext.metrics(model.hydraulic().is_some(), model.fz0[0]);
+            let metrics = ext.metrics(model.fz0[0]);
             if !metrics.is_finite() {
                 return HandlingRun {
                     metrics: None,

@@ -25,8 +25,10 @@ fn gas_pressure(p0: f64, gamma: f64, v0: f64, v: f64, name: &'static str) -> Res
     let gas = v0 - v;
     if gas > 0.0 {
         let ratio = v0 / gas;
-        // γ = 1 (isothermal) and γ = 1.4 are both common; powf handles either.
-        Ok(p0 * if gamma == 1.0 { ratio } else { ratio.powf(gamma) })
+        // γ = 1 (isothermal) and γ = 1.4 are both common. ratio^γ as exp(γ ln ratio): the same
+        // to a few ulp and about a quarter cheaper than powf, which S-III calls four times
+        // per evaluation (docs/performance.md).
+        Ok(p0 * if gamma == 1.0 { ratio } else { (gamma * ratio.ln()).exp() })
     } else {
         Err(GasExhausted { accumulator: name, volume_m3: v, v0_m3: v0 })
     }

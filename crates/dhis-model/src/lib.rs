@@ -15,7 +15,9 @@ pub mod registry;
 pub mod suspension;
 pub mod tyre;
 
-pub use handling::{Excitation, HandlingMetrics, HandlingRun, RunStatus, Sample, VehicleOde, run_handling};
+pub use handling::{
+    Excitation, HandlingMetrics, HandlingRun, RunStatus, Sample, VehicleOde, run_handling, run_handling_metrics,
+};
 pub use integrate::{IntegrationStats, Integrator};
 pub use manoeuvre::{Manoeuvre, SineSteer, Steer, SteerTable};
 pub use model::{Inputs, Model, ModelFailure, N_STATES, State, idx, mirror_state};

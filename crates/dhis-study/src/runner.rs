@@ -14,7 +14,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use dhis_model::registry::Parameter;
-use dhis_model::{Model, RunStatus, Sample, Suspension, run_handling};
+use dhis_model::{Model, RunStatus, Sample, Suspension, run_handling, run_handling_metrics};
 use dhis_ride::{Mode, Ride, RideGrid};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -1103,11 +1103,11 @@ fn run_point(study: &Study, params: &[Parameter], i: usize, grid: Option<&RideGr
                 }
                 (Analysis::Handling, Ok((setup, model))) => {
                     let mut samples = Vec::new();
-                    let r = run_handling(model, &setup.manoeuvre, study.integrator, None, |x| {
-                        if study.timeseries {
-                            samples.push(*x);
-                        }
-                    });
+                    let r = if study.timeseries {
+                        run_handling(model, &setup.manoeuvre, study.integrator, None, |x| samples.push(*x))
+                    } else {
+                        run_handling_metrics(model, &setup.manoeuvre, study.integrator, None)
+                    };
                     let base = RunRow { rhs_evals: Some(r.stats.rhs_evals), ..p.row(study, s, analysis, None) };
                     let out = match (&r.status, r.metrics) {
                         (RunStatus::Failed(m), _) => failed(base, m.clone()),
