@@ -27,8 +27,8 @@ test:
 
 # Criterion benchmarks (numbers go to docs/performance.md).
 bench:
-    cargo bench -p dhis-model --bench handling
-    cargo bench -p dhis-ride --bench ride
+    cargo bench -p dhis-bench --bench handling
+    cargo bench -p dhis-bench --bench ride
 
 # Formatting and lints.
 lint:
