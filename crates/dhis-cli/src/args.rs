@@ -684,11 +684,44 @@ pub struct SimulateArgs {
     pub integrator: String,
     /// Replace the sine steer by a CSV table of front road-wheel angles with the header
     /// `time_s,road_wheel_deg` (linear between rows, held beyond the ends).
-    #[arg(long, value_name = "CSV")]
+    #[arg(long, value_name = "CSV", conflicts_with = "manoeuvre")]
     pub steer_table: Option<PathBuf>,
+    /// Manoeuvre (docs/model.md §8, §14): the paper's sine steer, the ISO 7401 step steer, a
+    /// J-turn, the NHTSA fishhook or the FMVSS 126 sine with dwell (the last two scaled from a
+    /// slowly-increasing-steer run); its parameters are set with --set manoeuvre.KIND.NAME=VALUE.
+    #[arg(long, value_enum, value_name = "KIND", default_value = "sine")]
+    pub manoeuvre: ManoeuvreKind,
     /// Where to write the time series (Parquet).
     #[arg(long, value_name = "FILE", default_value = "results/simulate/timeseries.parquet")]
     pub out: PathBuf,
+}
+
+/// The manoeuvres `dhis simulate --manoeuvre` runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ManoeuvreKind {
+    /// The paper's sine-wave steer.
+    Sine,
+    /// ISO 7401 step steer.
+    Step,
+    /// J-turn: ramp to a fixed handwheel angle and hold.
+    JTurn,
+    /// NHTSA fishhook at 6.5 A.
+    Fishhook,
+    /// FMVSS 126 sine with dwell at 6.5 A.
+    SineDwell,
+}
+
+impl ManoeuvreKind {
+    /// The `manoeuvre.kind` of study files.
+    pub fn study_name(self) -> &'static str {
+        match self {
+            ManoeuvreKind::Sine => "sine",
+            ManoeuvreKind::Step => "step",
+            ManoeuvreKind::JTurn => "j_turn",
+            ManoeuvreKind::Fishhook => "fishhook",
+            ManoeuvreKind::SineDwell => "sine_dwell",
+        }
+    }
 }
 
 /// A validated `dhis simulate` invocation.
@@ -703,6 +736,9 @@ pub struct SimulateConfig {
 pub fn simulate_config(a: SimulateArgs) -> Result<SimulateConfig> {
     let suspensions = parse_suspensions(&a.suspension)?;
     let mut setup = Setup::default();
+    if let Some(steer) = Steer::of_kind(a.manoeuvre.study_name()) {
+        setup.manoeuvre.steer = steer;
+    }
     if let Some(path) = &a.steer_table {
         setup.manoeuvre.steer = Steer::Table(read_steer_table(path)?);
     }

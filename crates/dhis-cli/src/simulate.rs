@@ -1,7 +1,7 @@
 //! `dhis simulate`: handling runs of the paper's Figure 5.
 
 use anyhow::{Context, anyhow};
-use dhis_model::{Model, RunStatus, Sample, run_handling};
+use dhis_model::{Model, RunStatus, Sample, StandardMetrics, run_manoeuvre};
 use dhis_study::schema::{self, key};
 use dhis_study::{io, timeseries_batch, write_parquet};
 
@@ -11,6 +11,7 @@ use crate::args::SimulateConfig;
 pub fn run(c: &SimulateConfig) -> Result<(), Failure> {
     let mut failed = Vec::new();
     let mut series = Vec::new();
+    let mut standard = Vec::new();
     println!(
         "{:<6} {:>10} {:>10} {:>10} {:>10} {:>10} {:>8} {:>11} {:>5}  status",
         "susp", "phi_a_deg", "phi_pk_deg", "Ftz1a_N", "Ftz1pk_N", "ay_pk_m/s2", "LTR_pk", "p_min_MPa", "lift"
@@ -18,7 +19,11 @@ pub fn run(c: &SimulateConfig) -> Result<(), Failure> {
     for &s in &c.suspensions {
         let model = Model::new(&c.params, s).map_err(|e| Failure::Usage(e.into()))?;
         let mut samples: Vec<Sample> = Vec::new();
-        let run = run_handling(&model, &c.manoeuvre, c.integrator, None, |x| samples.push(*x));
+        let ran = run_manoeuvre(&model, &c.manoeuvre, c.integrator, None, |x| samples.push(*x));
+        if let Some(m) = ran.standard {
+            standard.push((s.label(), m));
+        }
+        let run = ran.run;
         match &run.metrics {
             Some(m) => println!(
                 "{:<6} {:>10.4} {:>10.4} {:>10.2} {:>10.2} {:>10.4} {:>8.4} {:>11} {:>5}  {}{}",
@@ -42,6 +47,7 @@ pub fn run(c: &SimulateConfig) -> Result<(), Failure> {
             series.push((0, s, samples));
         }
     }
+    print_standard(c.manoeuvre.kind(), &standard);
     println!(
         "integrator: {}; samples every {} s over {} s",
         c.integrator, c.manoeuvre.sample_interval_s, c.manoeuvre.duration_s
@@ -75,4 +81,68 @@ pub fn run(c: &SimulateConfig) -> Result<(), Failure> {
         return Err(Failure::RunsFailed(anyhow!("{} failed (not in the time series)", failed.join(", "))));
     }
     Ok(())
+}
+
+/// The metrics of a standard manoeuvre (docs/model.md §14) that apply to it, one line per
+/// suspension, after the paper's metrics.
+fn print_standard(kind: &str, rows: &[(&str, StandardMetrics)]) {
+    if rows.is_empty() {
+        return;
+    }
+    let cell = |v: Option<f64>, digits: usize| v.map_or("-".to_string(), |v| format!("{v:.digits$}"));
+    println!("{kind}:");
+    match kind {
+        "step" | "j_turn" => {
+            println!(
+                "{:<6} {:>10} {:>8} {:>9} {:>8} {:>12} {:>8} {:>9} {:>8} {:>9} {:>9}",
+                "susp",
+                "r/d_1/s",
+                "T_r_s",
+                "T_rpk_s",
+                "U_r",
+                "ay/d_m/s2rad",
+                "T_a_s",
+                "T_apk_s",
+                "U_a",
+                "lift2_s",
+                "lift2_dur"
+            );
+            for (s, m) in rows {
+                let (r, a) = (m.yaw_rate, m.lateral_acc);
+                println!(
+                    "{:<6} {:>10} {:>8} {:>9} {:>8} {:>12} {:>8} {:>9} {:>8} {:>9} {:>9}",
+                    s,
+                    cell(r.map(|r| r.gain), 4),
+                    cell(r.map(|r| r.response_time_s), 4),
+                    cell(r.and_then(|r| r.peak_time_s), 4),
+                    cell(r.map(|r| r.overshoot), 4),
+                    cell(a.map(|a| a.gain), 3),
+                    cell(a.map(|a| a.response_time_s), 4),
+                    cell(a.and_then(|a| a.peak_time_s), 4),
+                    cell(a.map(|a| a.overshoot), 4),
+                    cell(m.two_wheel_lift_onset_s, 3),
+                    cell(m.two_wheel_lift_duration_s, 3),
+                );
+            }
+        }
+        _ => {
+            println!(
+                "{:<6} {:>8} {:>10} {:>9} {:>10} {:>10} {:>10} {:>10}",
+                "susp", "A_deg", "amp_deg", "lift2_s", "lift2_dur", "r_ratio1", "r_ratio175", "Y107_m"
+            );
+            for (s, m) in rows {
+                println!(
+                    "{:<6} {:>8} {:>10} {:>9} {:>10} {:>10} {:>10} {:>10}",
+                    s,
+                    cell(m.sis_handwheel_a_deg, 3),
+                    cell(m.handwheel_amplitude_deg, 2),
+                    cell(m.two_wheel_lift_onset_s, 3),
+                    cell(m.two_wheel_lift_duration_s, 3),
+                    cell(m.yaw_rate_ratio_1s, 4),
+                    cell(m.yaw_rate_ratio_1_75s, 4),
+                    cell(m.lateral_displacement_m, 3),
+                );
+            }
+        }
+    }
 }

@@ -9,9 +9,11 @@ pub mod handling;
 pub mod hydraulics;
 pub mod integrate;
 pub mod manoeuvre;
+pub mod manoeuvres;
 pub mod model;
 pub mod params;
 pub mod registry;
+pub mod standard_metrics;
 pub mod suspension;
 pub mod tyre;
 
@@ -20,7 +22,9 @@ pub use handling::{
 };
 pub use integrate::{IntegrationStats, Integrator};
 pub use manoeuvre::{Manoeuvre, SineSteer, Steer, SteerTable};
+pub use manoeuvres::{Fishhook, RampSteer, SineDwell, Sis};
 pub use model::{Inputs, Model, ModelFailure, N_STATES, State, idx, mirror_state};
 pub use params::{DhisValves, GRAVITY, ParamError, Params, TABLE3};
 pub use registry::{Parameter, Setup, SetupError};
+pub use standard_metrics::{ManoeuvreRun, StandardMetrics, StepResponse, run_manoeuvre};
 pub use suspension::Suspension;

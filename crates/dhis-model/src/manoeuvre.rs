@@ -1,8 +1,10 @@
-//! Steering manoeuvres (docs/model.md §8): the paper's sine-wave steer and a user time table.
+//! Steering manoeuvres (docs/model.md §8): the paper's sine-wave steer and a user time table;
+//! the standard manoeuvres of docs/model.md §14 are in [`crate::manoeuvres`].
 
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+use crate::manoeuvres::{Fishhook, RampSteer, SineDwell, Sis, StandardSteering, standard_steering};
 use crate::params::{Range, nearest};
 
 /// The steering input at the front road wheels.
@@ -16,6 +18,32 @@ pub enum Steer {
     Table(SteerTable),
     /// No steering: free response from the initial state.
     None,
+    /// ISO 7401 step steer: a fast handwheel ramp to a fixed angle, held (docs/model.md §14).
+    Step(RampSteer),
+    /// J-turn: a handwheel ramp to a fixed angle, held (docs/model.md §14).
+    JTurn(RampSteer),
+    /// NHTSA fishhook scaled from a slowly-increasing-steer run (docs/model.md §14).
+    Fishhook(Fishhook),
+    /// FMVSS 126 sine with dwell scaled from a slowly-increasing-steer run (docs/model.md §14).
+    SineDwell(SineDwell),
+}
+
+/// The steering inputs a study or `dhis simulate` may name (`manoeuvre.kind`), in documentation
+/// order; a steer table is given as a table, not by name.
+pub const KINDS: [&str; 5] = ["sine", "step", "j_turn", "fishhook", "sine_dwell"];
+
+impl Steer {
+    /// The default steering of kind `name` (one of [`KINDS`]), `None` for another name.
+    pub fn of_kind(name: &str) -> Option<Steer> {
+        Some(match name {
+            "sine" => Steer::Sine(SineSteer::default()),
+            "step" => Steer::Step(RampSteer::STEP),
+            "j_turn" => Steer::JTurn(RampSteer::J_TURN),
+            "fishhook" => Steer::Fishhook(Fishhook::default()),
+            "sine_dwell" => Steer::SineDwell(SineDwell::default()),
+            _ => return None,
+        })
+    }
 }
 
 /// The paper's sine-wave steer (Figure 3).
@@ -176,6 +204,28 @@ pub struct ManoeuvreParam {
     pub set: fn(&mut Manoeuvre, f64) -> bool,
 }
 
+impl ManoeuvreParam {
+    /// The default value, read off the default manoeuvre of the first kind it applies to.
+    pub fn default_value(&self) -> Option<f64> {
+        KINDS.iter().find_map(|k| {
+            let m = Manoeuvre { steer: Steer::of_kind(k)?, ..Manoeuvre::default() };
+            (self.get)(&m)
+        })
+    }
+
+    /// The steering kinds ([`KINDS`]) it applies to.
+    pub fn kinds(&self) -> Vec<&'static str> {
+        KINDS
+            .iter()
+            .copied()
+            .filter(|k| {
+                Steer::of_kind(k)
+                    .is_some_and(|steer| (self.get)(&Manoeuvre { steer, ..Manoeuvre::default() }).is_some())
+            })
+            .collect()
+    }
+}
+
 impl std::fmt::Debug for ManoeuvreParam {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("ManoeuvreParam").field("name", &self.name).field("unit", &self.unit).finish()
@@ -208,6 +258,35 @@ macro_rules! sine {
         }
     };
 }
+
+macro_rules! of_kind {
+    ($name:literal, $symbol:literal, $unit:literal, $desc:literal, $range:expr, [$($v:ident),+], $f:ident) => {
+        ManoeuvreParam {
+            name: $name,
+            symbol: $symbol,
+            unit: $unit,
+            description: $desc,
+            range: $range,
+            get: |m| match &m.steer {
+                $(Steer::$v(s) => Some(s.$f),)+
+                _ => None,
+            },
+            set: |m, v| match &mut m.steer {
+                $(Steer::$v(s) => {
+                    s.$f = v;
+                    true
+                })+
+                _ => false,
+            },
+        }
+    };
+}
+
+const HANDWHEEL: Range = Range::new(-1800.0, true, 1800.0, true);
+const RATE: Range = Range::new(0.0, false, 5000.0, true);
+const TIME: Range = Range::new(0.0, true, 3600.0, true);
+const SCALE: Range = Range::new(-20.0, true, 20.0, true);
+const DWELL: Range = Range::new(0.0, true, 60.0, true);
 
 /// Every numeric manoeuvre parameter.
 pub static MANOEUVRE_PARAMETERS: &[ManoeuvreParam] = &[
@@ -253,6 +332,119 @@ pub static MANOEUVRE_PARAMETERS: &[ManoeuvreParam] = &[
     ),
     sine!("manoeuvre.steer.start_s", "t_0", "s", "sine steer start", Range::new(0.0, true, 3600.0, true), start_s),
     sine!("manoeuvre.steer.cycles", "n", "1", "sine steer cycles", Range::new(0.0, false, 1000.0, true), cycles),
+    of_kind!(
+        "manoeuvre.step.handwheel_deg",
+        "δ_H,step",
+        "deg",
+        "step steer handwheel angle",
+        HANDWHEEL,
+        [Step],
+        handwheel_deg
+    ),
+    of_kind!("manoeuvre.step.rate_deg_s", "ω_H,step", "deg/s", "step steer handwheel rate", RATE, [Step], rate_deg_s),
+    of_kind!("manoeuvre.step.start_s", "t_0,step", "s", "step steer start", TIME, [Step], start_s),
+    of_kind!(
+        "manoeuvre.j_turn.handwheel_deg",
+        "δ_H,J",
+        "deg",
+        "J-turn handwheel angle",
+        HANDWHEEL,
+        [JTurn],
+        handwheel_deg
+    ),
+    of_kind!("manoeuvre.j_turn.rate_deg_s", "ω_H,J", "deg/s", "J-turn handwheel rate", RATE, [JTurn], rate_deg_s),
+    of_kind!("manoeuvre.j_turn.start_s", "t_0,J", "s", "J-turn start", TIME, [JTurn], start_s),
+    of_kind!(
+        "manoeuvre.fishhook.scale",
+        "k_FH",
+        "1",
+        "fishhook amplitude as a multiple of the SIS angle A",
+        SCALE,
+        [Fishhook],
+        scale
+    ),
+    of_kind!(
+        "manoeuvre.fishhook.rate_deg_s",
+        "ω_H,FH",
+        "deg/s",
+        "fishhook handwheel rate",
+        RATE,
+        [Fishhook],
+        rate_deg_s
+    ),
+    of_kind!(
+        "manoeuvre.fishhook.dwell_s",
+        "T_dwell,FH",
+        "s",
+        "fishhook dwell at the first peak",
+        DWELL,
+        [Fishhook],
+        dwell_s
+    ),
+    of_kind!(
+        "manoeuvre.fishhook.hold_s",
+        "T_hold,FH",
+        "s",
+        "fishhook hold at the second peak",
+        DWELL,
+        [Fishhook],
+        hold_s
+    ),
+    of_kind!("manoeuvre.fishhook.start_s", "t_0,FH", "s", "fishhook start", TIME, [Fishhook], start_s),
+    of_kind!(
+        "manoeuvre.sine_dwell.scale",
+        "k_SWD",
+        "1",
+        "sine with dwell amplitude as a multiple of the SIS angle A",
+        SCALE,
+        [SineDwell],
+        scale
+    ),
+    of_kind!(
+        "manoeuvre.sine_dwell.frequency_hz",
+        "f_SWD",
+        "Hz",
+        "sine with dwell frequency",
+        Range::new(0.0, false, 50.0, true),
+        [SineDwell],
+        frequency_hz
+    ),
+    of_kind!(
+        "manoeuvre.sine_dwell.dwell_s",
+        "T_dwell,SWD",
+        "s",
+        "sine with dwell: dwell at the second peak",
+        DWELL,
+        [SineDwell],
+        dwell_s
+    ),
+    of_kind!(
+        "manoeuvre.sine_dwell.start_s",
+        "t_BOS",
+        "s",
+        "sine with dwell: beginning of steer",
+        TIME,
+        [SineDwell],
+        start_s
+    ),
+    ManoeuvreParam {
+        name: "manoeuvre.sis.rate_deg_s",
+        symbol: "ω_H,SIS",
+        unit: "deg/s",
+        description: "slowly increasing steer: handwheel rate of the run that finds A",
+        range: Range::new(0.1, true, 1000.0, true),
+        get: |m| m.sis().map(|s| s.rate_deg_s),
+        set: |m, v| m.sis_mut().map(|s| s.rate_deg_s = v).is_some(),
+    },
+    ManoeuvreParam {
+        name: "manoeuvre.sis.target_g",
+        symbol: "a_y,A",
+        unit: "g",
+        description: "slowly increasing steer: lateral acceleration that defines A",
+        range: Range::new(0.01, true, 1.5, true),
+        get: |m| m.sis().map(|s| s.target_g),
+        set: |m, v| m.sis_mut().map(|s| s.target_g = v).is_some(),
+    },
 ];
 
 /// Road-wheel angles a steer table may hold, degrees.
@@ -272,12 +464,40 @@ impl Manoeuvre {
         Self { duration_s, steer: Steer::None, ..Self::default() }
     }
 
-    /// Short name of the steering input: `sine`, `table` or `none`.
+    /// Whether the steering is a standard manoeuvre of docs/model.md §14 (run it with
+    /// [`crate::run_manoeuvre`]).
+    pub fn is_standard(&self) -> bool {
+        !matches!(self.steer, Steer::Sine(_) | Steer::Table(_) | Steer::None)
+    }
+
+    /// The slowly-increasing-steer settings of a fishhook or sine with dwell.
+    pub fn sis(&self) -> Option<&Sis> {
+        match &self.steer {
+            Steer::Fishhook(f) => Some(&f.sis),
+            Steer::SineDwell(d) => Some(&d.sis),
+            _ => None,
+        }
+    }
+
+    fn sis_mut(&mut self) -> Option<&mut Sis> {
+        match &mut self.steer {
+            Steer::Fishhook(f) => Some(&mut f.sis),
+            Steer::SineDwell(d) => Some(&mut d.sis),
+            _ => None,
+        }
+    }
+
+    /// Short name of the steering input: `sine`, `table`, `none` or a standard manoeuvre of
+    /// [`KINDS`].
     pub fn kind(&self) -> &'static str {
         match self.steer {
             Steer::Sine(_) => "sine",
             Steer::Table(_) => "table",
             Steer::None => "none",
+            Steer::Step(_) => "step",
+            Steer::JTurn(_) => "j_turn",
+            Steer::Fishhook(_) => "fishhook",
+            Steer::SineDwell(_) => "sine_dwell",
         }
     }
 
@@ -365,6 +585,7 @@ impl Manoeuvre {
             },
             Steer::Table(t) => Steering::Table(t),
             Steer::None => Steering::None,
+            other => standard_steering(other, i_sw).map_or(Steering::None, Steering::Standard),
         }
     }
 
@@ -374,6 +595,8 @@ impl Manoeuvre {
             Steer::Sine(s) => vec![s.start_s, s.start_s + s.cycles / s.frequency_hz],
             Steer::Table(t) => t.time_s.clone(),
             Steer::None => Vec::new(),
+            // The kinks do not depend on the steering ratio.
+            other => standard_steering(other, 1.0).map_or(Vec::new(), |s| s.breakpoints()),
         }
     }
 }
@@ -396,6 +619,8 @@ pub enum Steering<'a> {
     Table(&'a SteerTable),
     /// Zero.
     None,
+    /// A standard manoeuvre of docs/model.md §14.
+    Standard(StandardSteering),
 }
 
 impl Steering<'_> {
@@ -424,6 +649,7 @@ impl Steering<'_> {
                 deg.to_radians()
             }
             Steering::None => 0.0,
+            Steering::Standard(s) => s.angle_rad(t),
         }
     }
 }

@@ -120,9 +120,13 @@ impl Parameter {
         }
     }
 
-    /// The default value.
+    /// The default value; a manoeuvre parameter's is that of the first steering kind it
+    /// applies to (a step-steer parameter's is the default step steer's).
     pub fn default_value(self) -> Option<f64> {
-        self.get(&Setup::default())
+        match self {
+            Parameter::Model(_) => self.get(&Setup::default()),
+            Parameter::Manoeuvre(p) => p.default_value(),
+        }
     }
 
     /// Sets the value after checking it against [`Parameter::range`].
