@@ -9,6 +9,7 @@ mod cli;
 mod cluster;
 mod common;
 mod gsa;
+mod manoeuvres;
 mod model;
 mod modes;
 mod reliability;

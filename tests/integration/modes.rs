@@ -98,3 +98,192 @@ fn wheel_hop_modes_are_mirror_symmetric_pairs() {
         }
     }
 }
+
+// The `modes` analysis of a study: modes.parquet.
+
+mod study {
+    use std::path::Path;
+
+    use dhis_study::io::Frame;
+    use dhis_study::schema::{self, col, key, modal};
+
+    use crate::common::{dhis_env, scratch};
+
+    fn run(dir: &Path, text: &str, extra: &[&str]) -> std::path::PathBuf {
+        let study = dir.join("s.toml");
+        std::fs::write(&study, text).unwrap();
+        let out = dir.join(format!("out{}", extra.join("")));
+        let mut args = vec!["run", study.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"];
+        args.extend_from_slice(extra);
+        let o = dhis_env(&args, &[]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        out
+    }
+
+    const P0_SWEEP: &str = r#"
+name = "m"
+analyses = ["modes"]
+suspensions = ["S-II", "S-III"]
+[design]
+kind = "oat"
+[[design.axis]]
+name = "hydraulics.p0_mpa"
+values = [0.5, 1.5, 2.5, 3.5]
+"#;
+
+    /// The roll-dominated mode's frequency of every (run, suspension) row of a modes file.
+    fn roll(f: &Frame, susp: &str) -> Vec<(f64, f64)> {
+        let (s, d, fr, p0) = (
+            f.text(col::SUSPENSION).unwrap(),
+            f.text(modal::DOMINANT).unwrap(),
+            f.float(modal::FREQUENCY).unwrap(),
+            f.float("hydraulics.p0_mpa").unwrap(),
+        );
+        (0..f.len())
+            .filter(|&i| s[i].as_deref() == Some(susp) && d[i].as_deref() == Some("roll"))
+            .map(|i| (p0[i].unwrap(), fr[i].unwrap()))
+            .collect()
+    }
+
+    #[test]
+    fn a_modes_study_writes_every_mode_as_dhis_modes_prints_it() {
+        let dir = scratch("modes_study");
+        let out = run(&dir, P0_SWEEP, &[]);
+        let path = out.join("modes.parquet");
+        let f = Frame::read(&path, None).unwrap();
+        // Read back with exactly the schema's columns and metadata.
+        let (meta, rows) = dhis_study::io::read_footer(&path).unwrap();
+        assert_eq!(meta.get(key::LAYOUT).map(String::as_str), Some("modes"));
+        assert_eq!(meta.get(key::SCHEMA_VERSION).map(String::as_str), Some(schema::SCHEMA_VERSION));
+        assert_eq!(rows as usize, f.len());
+        let (file_schema, _) = dhis_study::io::batches(&path).unwrap();
+        let want: Vec<(&str, arrow::datatypes::DataType)> =
+            schema::modes().columns.iter().map(|c| (c.name, c.kind.data_type())).collect();
+        let got: Vec<(&str, arrow::datatypes::DataType)> =
+            file_schema.fields().iter().map(|x| (x.name().as_str(), x.data_type().clone())).collect();
+        assert_eq!(got, want);
+        assert_eq!(file_schema.field_with_name(modal::FREQUENCY).unwrap().metadata().get("unit").unwrap(), "Hz");
+
+        let (run, susp, index) =
+            (f.int(col::RUN).unwrap(), f.text(col::SUSPENSION).unwrap(), f.int(modal::MODE_INDEX).unwrap());
+        for (k, p0) in [0.5, 1.5, 2.5, 3.5].into_iter().enumerate() {
+            for s in ["S-II", "S-III"] {
+                let o = dhis_env(
+                    &["modes", "--suspension", s, "--set", &format!("hydraulics.p0_mpa={p0}"), "--format", "json"],
+                    &[],
+                );
+                assert!(o.status.success());
+                let json: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+                let modes = json[0]["modes"].as_array().unwrap();
+                let mine: Vec<usize> =
+                    (0..f.len()).filter(|&i| run[i] == Some(k as i64) && susp[i].as_deref() == Some(s)).collect();
+                assert_eq!(mine.len(), modes.len(), "{s} p0 {p0}");
+                for (j, (&i, m)) in mine.iter().zip(modes).enumerate() {
+                    assert_eq!(index[i], Some(j as i64 + 1));
+                    // Equal to rounding: the eigenvectors are computed on a rayon worker in a
+                    // study, on the main thread by `dhis modes`.
+                    let same = |c: &str, v: &serde_json::Value| {
+                        let (a, b) = (f.float(c).unwrap()[i].unwrap(), v.as_f64().unwrap());
+                        assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), "{s} {c}: {a} vs {b}");
+                    };
+                    same(modal::FREQUENCY, &m["frequency_hz"]);
+                    same(modal::DAMPING_RATIO, &m["damping_ratio"]);
+                    same(modal::RE, &m["re_per_s"]);
+                    same(modal::IM, &m["im_rad_s"]);
+                    // The energy shares agree to rounding (the eigenvectors are computed on a
+                    // rayon worker in a study, on the main thread by `dhis modes`).
+                    for (c, v) in modal::SHARES.iter().zip(m["shares"].as_array().unwrap()) {
+                        let (a, b) = (f.float(c).unwrap()[i].unwrap(), v.as_f64().unwrap());
+                        assert!((a - b).abs() < 1e-12, "{s} {c}: {a} vs {b}");
+                    }
+                    assert!(
+                        (f.float(modal::SHARE).unwrap()[i].unwrap()
+                            - m["shares"].as_array().unwrap().iter().filter_map(|x| x.as_f64()).fold(0.0, f64::max))
+                        .abs()
+                            < 1e-12
+                    );
+                    assert_eq!(f.text(modal::DOMINANT).unwrap()[i].as_deref(), m["dominant"].as_str());
+                    assert_eq!(f.text(modal::SYMMETRY).unwrap()[i].as_deref(), m["symmetry"].as_str());
+                    let kind = if m["oscillatory"].as_bool().unwrap() { "oscillatory" } else { "first_order" };
+                    assert_eq!(f.text(modal::KIND).unwrap()[i].as_deref(), Some(kind));
+                    assert_eq!(f.text(col::STATUS).unwrap()[i].as_deref(), Some("ok"));
+                }
+            }
+        }
+        // runs.parquet holds no rows of the modes analysis.
+        assert_eq!(Frame::read(&out.join("runs.parquet"), None).unwrap().len(), 0);
+    }
+
+    #[test]
+    fn the_roll_frequency_of_s_ii_rises_with_p0() {
+        let dir = scratch("modes_study_p0");
+        let f = Frame::read(&run(&dir, P0_SWEEP, &[]).join("modes.parquet"), None).unwrap();
+        let r = roll(&f, "S-II");
+        assert_eq!(r.len(), 4, "{r:?}");
+        assert!(r.windows(2).all(|w| w[1].0 > w[0].0 && w[1].1 > w[0].1), "{r:?}");
+    }
+
+    #[test]
+    fn a_failed_point_is_a_row_with_its_reason_and_the_others_keep_their_modes() {
+        // Study files are validated point by point before anything runs, so a point that fails
+        // is one whose linearisation fails: its rows as the runner hands them to the writer.
+        let p = dhis_model::Params::default();
+        let ok = super::modes(&p, dhis_model::Suspension::His);
+        let values: std::sync::Arc<[Option<f64>]> =
+            schema::parameter_columns().filter(|p| !p.is_manoeuvre()).map(|_| Some(1.0)).collect();
+        let choices: std::sync::Arc<[&str]> = schema::choice_columns().map(|c| (c.get)(&p)).collect();
+        let row = |run, modes| dhis_study::modal::ModeRows {
+            run,
+            suspension: dhis_model::Suspension::His,
+            axis: None,
+            values: values.clone(),
+            choices: choices.clone(),
+            modes,
+        };
+        let rows = [
+            row(0, Ok(ok.clone())),
+            row(1, Err("the eigenvalue solver did not converge".into())),
+            row(2, Ok(ok.clone())),
+        ];
+        let batch = dhis_study::modal::modes_batch("m", &rows, &[]).unwrap();
+        let f = Frame::from_batches("modes", Default::default(), &[batch]).unwrap();
+        assert_eq!(f.len(), 2 * ok.len() + 1);
+        let (run, status, msg, freq) = (
+            f.int(col::RUN).unwrap(),
+            f.text(col::STATUS).unwrap(),
+            f.text(col::MESSAGE).unwrap(),
+            f.float(modal::FREQUENCY).unwrap(),
+        );
+        let failed: Vec<usize> = (0..f.len()).filter(|&i| status[i].as_deref() == Some("failed")).collect();
+        assert_eq!(failed, vec![ok.len()]);
+        let i = failed[0];
+        assert_eq!(
+            (run[i], msg[i].as_deref(), freq[i]),
+            (Some(1), Some("the eigenvalue solver did not converge"), None)
+        );
+        assert!(f.int(modal::MODE_INDEX).unwrap()[i].is_none() && f.text(modal::DOMINANT).unwrap()[i].is_none());
+        assert!((0..f.len()).filter(|&k| k != i).all(|k| msg[k].is_none() && freq[k].is_some()));
+    }
+
+    #[test]
+    fn the_thread_count_and_shards_do_not_change_a_bit() {
+        let dir = scratch("modes_study_threads");
+        let one = run(&dir, P0_SWEEP, &["--threads", "1"]);
+        let two = run(&dir, P0_SWEEP, &["--threads", "2"]);
+        let a = std::fs::read(one.join("modes.parquet")).unwrap();
+        assert_eq!(a, std::fs::read(two.join("modes.parquet")).unwrap());
+        // Two shards merged give the same bytes.
+        let study = dir.join("s.toml");
+        let sharded = dir.join("sharded");
+        for k in ["1/2", "2/2"] {
+            let o = dhis_env(
+                &["run", study.to_str().unwrap(), "--out", sharded.to_str().unwrap(), "--shard", k, "--quiet"],
+                &[],
+            );
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        }
+        let o = dhis_env(&["merge", sharded.to_str().unwrap()], &[]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert_eq!(a, std::fs::read(sharded.join("modes.parquet")).unwrap());
+    }
+}

@@ -211,8 +211,11 @@ fn a_thousand_random_parameter_sets_over_every_valid_range_never_panic() {
     let rows = random_sets(1000, 0x5eed_d415, &model);
     let (n, failed) = fuzz(&dir, "model", &model, &rows);
     eprintln!("model parameters: {n} rows, {failed} failed with a reason, none panicked");
-    // The manoeuvre parameters too, over their whole ranges (fewer sets: long manoeuvres cost).
-    let manoeuvre: Vec<Parameter> = registry::parameters().filter(|p| p.is_manoeuvre()).collect();
+    // The manoeuvre parameters of the default sine steer too, over their whole ranges (fewer
+    // sets: long manoeuvres cost).
+    let sine = dhis_model::Setup::default();
+    let manoeuvre: Vec<Parameter> =
+        registry::parameters().filter(|p| p.is_manoeuvre() && p.get(&sine).is_some()).collect();
     let rows = random_sets(40, 0xfeed_beef, &manoeuvre);
     let (n, failed) = fuzz(&dir, "manoeuvre", &manoeuvre, &rows);
     eprintln!("manoeuvre parameters: {n} rows, {failed} failed with a reason, none panicked");
@@ -376,7 +379,14 @@ fn sigterm_and_sigint_stop_after_the_chunk_keep_the_parts_and_exit_143_or_130() 
         assert!(fs::read(clean.join("runs.parquet")).unwrap() == fs::read(target.join("runs.parquet")).unwrap());
     }
     // A signal during the only chunk still stops the run (it used to finish and exit 0).
-    let one = slow_study(&dir, "one", 200);
+    // Fixed 1 ms steps over 16 s keep its one chunk busy for about a second on one thread.
+    let one = write(
+        &dir,
+        "one.toml",
+        "name = \"one\"\nanalyses = [\"handling\"]\nsuspensions = [\"S-III\"]\n\
+         [baseline]\n\"manoeuvre.duration_s\" = 16.0\n[integrator]\nmethod = \"rk4\"\nstep_s = 0.001\n\
+         [design]\nkind = \"oat\"\n[[design.axis]]\nname = \"hydraulics.p0_mpa\"\nfrom = 0.5\nto = 4.0\npoints = 200\n",
+    );
     let target = dir.join("only");
     let child = spawn(&one, &target, &[]);
     wait_for(&target.join("parts/manifest.json"), Duration::from_secs(30));

@@ -59,7 +59,7 @@ fn parsing_errors_name_file_line_column_and_the_fix() {
         ),
         (
             "name = \"t\"\nanalyses = [\"handling\", \"crash\"]\n[design]\nkind = \"baseline\"\n".to_string(),
-            "s.toml:2:25: unknown analysis `crash`; valid: handling, ride",
+            "s.toml:2:25: unknown analysis `crash`; valid: handling, ride, modes",
         ),
         (
             "name = \"t\"\nanalyses = [\"ride\"]\nsuspensions = [\"S-II\", \"his\"]\n[design]\nkind = \"baseline\"\n"

@@ -212,15 +212,7 @@ fn run_one(
 fn failure(name: &str, e: RunError) -> Failure {
     match e {
         e @ RunError::Interrupted { .. } => Failure::Interrupted(anyhow!("{name}: {e}")),
-        e @ (RunError::Lock(_)
-        | RunError::OtherStudy { .. }
-        | RunError::OtherResults { .. }
-        | RunError::Unfinished { .. }
-        | RunError::Foreign { .. }
-        | RunError::Manifest { .. }
-        | RunError::Rebuild { .. }
-        | RunError::Shard { .. }
-        | RunError::MissingChunks { .. }) => Failure::Usage(anyhow!(e)),
+        e if e.is_refusal() => Failure::Usage(anyhow!(e)),
         e => Failure::Run(anyhow!(e).context(format!("running {name}"))),
     }
 }

@@ -7,6 +7,7 @@ pub mod compare;
 pub mod gsa;
 pub mod io;
 pub mod lock;
+pub mod modal;
 pub mod progress;
 pub mod records;
 pub mod runner;
@@ -56,8 +57,13 @@ pub const GIT_COMMIT: Option<&str> = match env!("DHIS_GIT_COMMIT").as_bytes() {
 
 /// `sha256:` and the lower-case hex digest of `text`.
 pub fn content_hash(text: &str) -> String {
+    bytes_hash(text.as_bytes())
+}
+
+/// `sha256:` and the lower-case hex digest of `bytes`.
+pub fn bytes_hash(bytes: &[u8]) -> String {
     use sha2::Digest as _;
-    let digest = sha2::Sha256::digest(text.as_bytes());
+    let digest = sha2::Sha256::digest(bytes);
     let mut out = String::with_capacity(7 + 64);
     out.push_str("sha256:");
     for b in digest {

@@ -5,11 +5,11 @@ use std::sync::{Arc, OnceLock};
 
 use arrow::record_batch::RecordBatch;
 use dhis_model::registry::Parameter;
-use dhis_model::{HandlingMetrics, Integrator, Sample, Suspension};
+use dhis_model::{HandlingMetrics, Integrator, Sample, StandardMetrics, Suspension};
 use dhis_ride::{Mode, PsdPoint, RideSettings, RideSigma};
 
 use crate::io::{FileError, Rows};
-use crate::schema::{self, HANDLING_METRICS, RIDE_METRICS, col};
+use crate::schema::{self, HANDLING_METRICS, RIDE_METRICS, STANDARD_METRICS, col};
 use crate::study::{Analysis, PointRole};
 
 /// How a run ended, as written in the `status` column.
@@ -71,6 +71,8 @@ pub struct RunRow {
     pub ride_settings: RideSettings,
     /// Handling metrics of a run that did not fail.
     pub handling: Option<HandlingMetrics>,
+    /// Standard-manoeuvre metrics of a run that did not fail (docs/model.md §14).
+    pub standard: Option<StandardMetrics>,
     /// Ride result of a run that did not fail.
     pub ride: Option<RideSigma>,
     /// Right-hand-side evaluations (handling rows).
@@ -108,6 +110,7 @@ enum RunField {
     RoadK(usize),
     Handling(usize),
     WheelLift,
+    Standard(usize),
     Ride(usize),
     RhsEvals,
     Status,
@@ -155,6 +158,8 @@ fn run_fields() -> &'static [RunField] {
                         RunField::Choice(i)
                     } else if let Some(i) = HANDLING_METRICS.iter().position(|m| m.0.name == name) {
                         RunField::Handling(i)
+                    } else if let Some(i) = STANDARD_METRICS.iter().position(|m| m.0.name == name) {
+                        RunField::Standard(i)
                     } else if let Some(i) = RIDE_METRICS.iter().position(|m| m.0.name == name) {
                         RunField::Ride(i)
                     } else {
@@ -220,6 +225,7 @@ pub fn runs_batch(study: &str, rows: &[RunRow], metadata: &[(String, String)]) -
                 RunField::RoadK(k) => b.float(ride.then_some([st.factors.x, st.factors.y, st.factors.z][k])),
                 RunField::Handling(i) => b.float(r.handling.as_ref().and_then(HANDLING_METRICS[i].1)),
                 RunField::WheelLift => b.bool(r.handling.map(|m| m.wheel_lift)),
+                RunField::Standard(i) => b.float(r.standard.as_ref().and_then(STANDARD_METRICS[i].1)),
                 RunField::Ride(i) => b.float(r.ride.as_ref().map(RIDE_METRICS[i].1)),
                 RunField::RhsEvals => b.int(r.rhs_evals.map(int)),
                 RunField::Status => b.text(Some(r.status.label())),

@@ -14,7 +14,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use dhis_model::registry::Parameter;
-use dhis_model::{Model, RunStatus, Sample, Suspension, run_handling, run_handling_metrics};
+use dhis_model::{Model, RunStatus, Sample, Suspension, run_handling, run_handling_metrics, run_manoeuvre};
 use dhis_ride::{Mode, Ride, RideGrid};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -22,6 +22,7 @@ use serde::{Deserialize, Serialize};
 use crate::analysis::{self, AnalysisError};
 use crate::io::{self, FileError, Frame, ParquetSink};
 use crate::lock::{self, LockError};
+use crate::modal;
 use crate::progress::Progress;
 use crate::records::{RunRow, Status, runs_batch, timeseries_batch};
 use crate::schema::{self, col, key};
@@ -315,7 +316,7 @@ fn parts_dir(out: &Path) -> PathBuf {
     out.join("parts")
 }
 
-/// The part file of `kind` (`runs`, `timeseries`) for chunk `chunk` under `out`.
+/// The part file of `kind` (`runs`, `timeseries`, `modes`) for chunk `chunk` under `out`.
 pub fn chunk_path(out: &Path, kind: &str, chunk: usize) -> PathBuf {
     parts_dir(out).join(format!("{kind}-{chunk:06}.parquet"))
 }
@@ -328,6 +329,8 @@ pub fn rows_per_point(study: &Study) -> u64 {
         .map(|a| match a {
             Analysis::Handling => 1,
             Analysis::Ride => study.modes.len(),
+            // The modes analysis writes modes.parquet, not runs.parquet rows.
+            Analysis::Modes => 0,
         })
         .sum();
     (per * study.suspensions.len()) as u64
@@ -433,7 +436,8 @@ fn finished(out: &Path) -> Option<Finished> {
 }
 
 /// The final files a study writes into its folder.
-const FINAL_FILES: [&str; 4] = ["runs.parquet", "timeseries.parquet", "sensitivity.parquet", "sensitivity.md"];
+const FINAL_FILES: [&str; 5] =
+    ["runs.parquet", "timeseries.parquet", "modes.parquet", "sensitivity.parquet", "sensitivity.md"];
 
 fn remove_final_files(out: &Path) -> Result<(), FileError> {
     for f in FINAL_FILES {
@@ -443,6 +447,49 @@ fn remove_final_files(out: &Path) -> Result<(), FileError> {
         }
     }
     Ok(())
+}
+
+impl RunError {
+    /// Whether the run was refused before any work (a folder in use, another study's results,
+    /// parts that do not fit): bad input to the caller, not a failure while working.
+    pub fn is_refusal(&self) -> bool {
+        matches!(
+            self,
+            RunError::Lock(_)
+                | RunError::OtherStudy { .. }
+                | RunError::OtherResults { .. }
+                | RunError::Unfinished { .. }
+                | RunError::Foreign { .. }
+                | RunError::Manifest { .. }
+                | RunError::Rebuild { .. }
+                | RunError::Shard { .. }
+                | RunError::MissingChunks { .. }
+        )
+    }
+}
+
+/// The checksum file of a part: `NAME.parquet.sha256`, holding [`crate::bytes_hash`] of the
+/// part's bytes. A Parquet file only detects the damage its decoder trips over (a flipped byte
+/// in a compressed page can decode to other numbers); the checksum detects any.
+fn checksum_path(part: &Path) -> PathBuf {
+    let mut name = part.file_name().map(|n| n.to_os_string()).unwrap_or_default();
+    name.push(".sha256");
+    part.with_file_name(name)
+}
+
+/// Writes a part atomically, then its checksum: a part without one (a writer killed between
+/// the two) counts as damaged and is recomputed.
+fn write_part(path: &Path, batch: &arrow::record_batch::RecordBatch) -> Result<(), FileError> {
+    io::write_parquet(path, batch)?;
+    let bytes = fs::read(path).map_err(|source| FileError::Io { path: path.to_path_buf(), source })?;
+    io::write_atomic(&checksum_path(path), crate::bytes_hash(&bytes).as_bytes())
+}
+
+/// Whether the part's bytes are the ones its checksum file names.
+fn checksum_matches(path: &Path) -> Result<(), String> {
+    let want = fs::read_to_string(checksum_path(path)).map_err(|_| "no checksum file".to_string())?;
+    let bytes = fs::read(path).map_err(|e| format!("unreadable ({e})"))?;
+    if crate::bytes_hash(&bytes) == want.trim() { Ok(()) } else { Err("checksum mismatch".into()) }
 }
 
 /// The state of one part file.
@@ -477,6 +524,9 @@ fn check_part(path: &Path, m: &Manifest, kind: &str, chunk: usize) -> Result<Par
     if kind == "runs" && rows != m.chunk_rows(chunk) {
         return Ok(PartState::Damaged(format!("{rows} rows, expected {}", m.chunk_rows(chunk))));
     }
+    if let Err(why) = checksum_matches(path) {
+        return Ok(PartState::Damaged(why));
+    }
     let f = match Frame::read(path, None) {
         Ok(f) => f,
         Err(e) => return Ok(PartState::Damaged(format!("undecodable ({e})"))),
@@ -491,11 +541,11 @@ fn check_part(path: &Path, m: &Manifest, kind: &str, chunk: usize) -> Result<Par
     Ok(PartState::Good)
 }
 
-/// Parses a part file name: (`runs` or `timeseries`, chunk).
+/// Parses a part file name: (`runs`, `timeseries` or `modes`, chunk).
 fn part_name(name: &str) -> Option<(&str, usize)> {
     let stem = name.strip_suffix(".parquet")?;
     let (kind, n) = stem.rsplit_once('-')?;
-    if !matches!(kind, "runs" | "timeseries") || n.len() != 6 {
+    if !matches!(kind, "runs" | "timeseries" | "modes") || n.len() != 6 {
         return None;
     }
     Some((kind, n.parse().ok()?))
@@ -517,6 +567,13 @@ fn verify_parts(m: &Manifest, out: &Path, chunks: &[usize], exclusive: bool) -> 
         let name = e.file_name().to_string_lossy().into_owned();
         let path = e.path();
         if name == "manifest.json" || name.starts_with(".shard-") {
+            continue;
+        }
+        // Checksums are checked with their parts; one left without its part goes with it.
+        if let Some(part) = name.strip_suffix(".sha256").filter(|p| part_name(p).is_some()) {
+            if exclusive && !dir.join(part).exists() {
+                let _ = fs::remove_file(&path);
+            }
             continue;
         }
         if io::is_partial(&name) {
@@ -542,8 +599,10 @@ fn verify_parts(m: &Manifest, out: &Path, chunks: &[usize], exclusive: bool) -> 
         }
         if let PartState::Damaged(_why) = check_part(&path, m, kind, c)? {
             // The runs part marks a chunk complete; dropping it (and its time series) recomputes it.
-            for k in ["runs", "timeseries"] {
-                let _ = fs::remove_file(chunk_path(out, k, c));
+            for k in ["runs", "timeseries", "modes"] {
+                let part = chunk_path(out, k, c);
+                let _ = fs::remove_file(&part);
+                let _ = fs::remove_file(checksum_path(&part));
             }
             if !damaged.contains(&c) {
                 damaged.push(c);
@@ -685,11 +744,16 @@ pub fn run_study(study: &Study, opts: &RunOptions<'_>, progress: &dyn Progress) 
         if study.timeseries {
             let series: Vec<Series> = series.into_iter().flatten().collect();
             let meta = part_metadata(study, schema::timeseries(), c, shard);
-            io::write_parquet(&chunk_path(out, "timeseries", c), &timeseries_batch(&study.name, &series, &meta)?)?;
+            write_part(&chunk_path(out, "timeseries", c), &timeseries_batch(&study.name, &series, &meta)?)?;
+        }
+        if study.analyses.contains(&Analysis::Modes) {
+            let modes = chunk_modes(study, &params, m.chunk_range(c));
+            let meta = part_metadata(study, schema::modes(), c, shard);
+            write_part(&chunk_path(out, "modes", c), &modal::modes_batch(&study.name, &modes, &meta)?)?;
         }
         // The runs part is written last: its presence marks the chunk complete.
         let meta = part_metadata(study, schema::runs(), c, shard);
-        io::write_parquet(&chunk_path(out, "runs", c), &runs_batch(&study.name, &rows, &meta)?)?;
+        write_part(&chunk_path(out, "runs", c), &runs_batch(&study.name, &rows, &meta)?)?;
         computed += 1;
         progress.advance(n_points);
     }
@@ -719,6 +783,8 @@ pub struct InMemory {
     pub runs: arrow::record_batch::RecordBatch,
     /// timeseries.parquet's rows when the study keeps them.
     pub timeseries: Option<arrow::record_batch::RecordBatch>,
+    /// modes.parquet's rows when the study's analyses include `modes`.
+    pub modes: Option<arrow::record_batch::RecordBatch>,
     /// sensitivity.parquet's rows for designs that have a summary.
     pub sensitivity: Option<arrow::record_batch::RecordBatch>,
     /// sensitivity.md.
@@ -782,6 +848,13 @@ pub fn run_in_memory(study: &Study, stop: &AtomicBool, progress: &dyn Progress) 
     } else {
         None
     };
+    let modes = if study.analyses.contains(&Analysis::Modes) {
+        let params: Vec<Parameter> = schema::parameter_columns().collect();
+        let rows = chunk_modes(study, &params, 0..study.design.len());
+        Some(modal::modes_batch(&study.name, &rows, &study_metadata(study, schema::modes(), None))?)
+    } else {
+        None
+    };
     let frame = Frame::from_batches("runs (in memory)", meta.into_iter().collect(), std::slice::from_ref(&runs))?;
     let (sensitivity, markdown) = match analysis::summaries_of(study, &frame) {
         Ok(Some((srows, md))) => {
@@ -799,7 +872,7 @@ pub fn run_in_memory(study: &Study, stop: &AtomicBool, progress: &dyn Progress) 
         }
         Err(e) => return Err(e.into()),
     };
-    Ok(InMemory { runs, timeseries, sensitivity, markdown, summary })
+    Ok(InMemory { runs, timeseries, modes, sensitivity, markdown, summary })
 }
 
 /// Removes a parts folder but the shard locks other tasks may hold.
@@ -932,6 +1005,19 @@ pub fn assemble(study: &Study, dirs: &[PathBuf], out: &Path) -> Result<Summary, 
             study_metadata(study, schema::timeseries(), None),
         )?;
     }
+    if study.analyses.contains(&Analysis::Modes) {
+        let parts: Vec<PathBuf> = (0..m.chunks).filter_map(|c| find("modes", c)).collect();
+        if parts.len() != m.chunks {
+            let first = (0..m.chunks).find(|&c| find("modes", c).is_none()).unwrap_or(0);
+            return Err(RunError::MissingChunks { missing: m.chunks - parts.len(), total: m.chunks, first });
+        }
+        concat_parquet(
+            &parts,
+            &out.join("modes.parquet"),
+            schema::modes(),
+            study_metadata(study, schema::modes(), None),
+        )?;
+    }
     let mut summary = Summary { chunks: m.chunks, ..Summary::default() };
     count_statuses(&out.join("runs.parquet"), &mut summary)?;
     match analysis::write_summaries(study, out) {
@@ -1056,6 +1142,7 @@ impl Point {
             integrator: study.integrator,
             ride_settings: study.ride,
             handling: None,
+            standard: None,
             ride: None,
             rhs_evals: None,
             status: Status::Ok,
@@ -1069,7 +1156,18 @@ fn failed(r: RunRow, message: String) -> RunRow {
 }
 
 fn modes_of(study: &Study, analysis: Analysis) -> Vec<Option<Mode>> {
-    if analysis == Analysis::Ride { study.modes.iter().copied().map(Some).collect() } else { vec![None] }
+    match analysis {
+        Analysis::Ride => study.modes.iter().copied().map(Some).collect(),
+        Analysis::Handling => vec![None],
+        Analysis::Modes => Vec::new(),
+    }
+}
+
+/// The modes.parquet rows of the design points `range`, in run order (the same whatever the
+/// thread count).
+fn chunk_modes(study: &Study, params: &[Parameter], range: std::ops::Range<usize>) -> Vec<modal::ModeRows> {
+    let per: Vec<Vec<modal::ModeRows>> = range.into_par_iter().map(|i| modal::point_modes(study, params, i)).collect();
+    per.into_iter().flatten().collect()
 }
 
 /// Every row of design point `i`, failed with `message`.
@@ -1103,7 +1201,17 @@ fn run_point(study: &Study, params: &[Parameter], i: usize, grid: Option<&RideGr
                 }
                 (Analysis::Handling, Ok((setup, model))) => {
                     let mut samples = Vec::new();
-                    let r = if study.timeseries {
+                    let mut standard = None;
+                    let r = if setup.manoeuvre.is_standard() {
+                        // docs/model.md §14: a standard manoeuvre (with its SIS run) and its metrics.
+                        let m = run_manoeuvre(model, &setup.manoeuvre, study.integrator, None, |x| {
+                            if study.timeseries {
+                                samples.push(*x);
+                            }
+                        });
+                        standard = m.standard;
+                        m.run
+                    } else if study.timeseries {
                         run_handling(model, &setup.manoeuvre, study.integrator, None, |x| samples.push(*x))
                     } else {
                         run_handling_metrics(model, &setup.manoeuvre, study.integrator, None)
@@ -1117,6 +1225,7 @@ fn run_point(study: &Study, params: &[Parameter], i: usize, grid: Option<&RideGr
                         }
                         (status, Some(metrics)) => RunRow {
                             handling: Some(metrics),
+                            standard,
                             status: if matches!(status, RunStatus::Warning(_)) { Status::Warning } else { Status::Ok },
                             message: (!status.message().is_empty()).then(|| status.message().to_string()),
                             ..base
@@ -1127,6 +1236,8 @@ fn run_point(study: &Study, params: &[Parameter], i: usize, grid: Option<&RideGr
                         series.push((p.run, s, samples));
                     }
                 }
+                // Computed per chunk into modes.parquet (`chunk_modes`).
+                (Analysis::Modes, Ok(_)) => {}
                 (Analysis::Ride, Ok((setup, model))) => {
                     let own_grid;
                     let grid = match grid.filter(|g| g.speed_m_s == setup.params.speed_m_s()) {

@@ -15,17 +15,17 @@ use std::sync::{Arc, OnceLock};
 use arrow::datatypes::{DataType, Field, Schema};
 use dhis_model::params::ChoiceSpec;
 use dhis_model::registry::{self, Parameter};
-use dhis_model::{HandlingMetrics, Integrator};
+use dhis_model::{HandlingMetrics, Integrator, StandardMetrics};
 use dhis_ride::RideSigma;
 
 /// Version of the layouts below, recorded in every file (`dhis.schema_version`). Raised when a
 /// column is added, removed, renamed or changes type.
-pub const SCHEMA_VERSION: &str = "3";
+pub const SCHEMA_VERSION: &str = "5";
 
 /// Metadata keys, in the Arrow schema metadata and the Parquet key-value metadata of every
 /// final file (what `pyarrow.parquet.read_schema(f).metadata` shows).
 pub mod key {
-    /// Which layout the file has: `runs`, `sensitivity`, `timeseries` or `psd`.
+    /// Which layout the file has: `runs`, `sensitivity`, `timeseries`, `modes` or `psd`.
     pub const LAYOUT: &str = "dhis.layout";
     /// [`super::SCHEMA_VERSION`].
     pub const SCHEMA_VERSION: &str = "dhis.schema_version";
@@ -52,7 +52,7 @@ pub mod key {
 }
 
 /// The reference recorded under [`key::MODEL`].
-pub const MODEL_REFERENCE: &str = "docs/model.md §1-§12";
+pub const MODEL_REFERENCE: &str = "docs/model.md §1-§14";
 
 /// Column names of every layout. Readers use these, never string literals.
 pub mod col {
@@ -182,6 +182,36 @@ pub mod metric {
     pub const SIGMA_PITCH: &str = "sigma_pitch_rad_s2";
     /// Total σ_aw.
     pub const SIGMA_AW: &str = "sigma_aw_m_s2";
+    /// Step steer: steady-state yaw rate per road-wheel angle.
+    pub const YAW_RATE_GAIN: &str = "yaw_rate_gain_1_s";
+    /// Step steer: yaw-rate response time.
+    pub const YAW_RATE_RESPONSE_TIME: &str = "yaw_rate_response_time_s";
+    /// Step steer: yaw-rate peak response time.
+    pub const YAW_RATE_PEAK_TIME: &str = "yaw_rate_peak_time_s";
+    /// Step steer: yaw-rate overshoot.
+    pub const YAW_RATE_OVERSHOOT: &str = "yaw_rate_overshoot";
+    /// Step steer: steady-state lateral acceleration per road-wheel angle.
+    pub const LATERAL_ACC_GAIN: &str = "lateral_acc_gain_m_s2_per_rad";
+    /// Step steer: lateral-acceleration response time.
+    pub const LATERAL_ACC_RESPONSE_TIME: &str = "lateral_acc_response_time_s";
+    /// Step steer: lateral-acceleration peak response time.
+    pub const LATERAL_ACC_PEAK_TIME: &str = "lateral_acc_peak_time_s";
+    /// Step steer: lateral-acceleration overshoot.
+    pub const LATERAL_ACC_OVERSHOOT: &str = "lateral_acc_overshoot";
+    /// Standard manoeuvres: first two-wheel lift.
+    pub const TWO_WHEEL_LIFT_ONSET: &str = "two_wheel_lift_onset_s";
+    /// Standard manoeuvres: time with two wheels of one side lifted.
+    pub const TWO_WHEEL_LIFT_DURATION: &str = "two_wheel_lift_duration_s";
+    /// Fishhook and sine with dwell: the SIS angle A.
+    pub const SIS_HANDWHEEL_A: &str = "sis_handwheel_a_deg";
+    /// Fishhook and sine with dwell: the handwheel amplitude scale·A.
+    pub const HANDWHEEL_AMPLITUDE: &str = "handwheel_amplitude_deg";
+    /// Sine with dwell: yaw-rate ratio at COS + 1.0 s.
+    pub const YAW_RATE_RATIO_1S: &str = "yaw_rate_ratio_1s";
+    /// Sine with dwell: yaw-rate ratio at COS + 1.75 s.
+    pub const YAW_RATE_RATIO_1_75S: &str = "yaw_rate_ratio_1_75s";
+    /// Sine with dwell: lateral displacement at BOS + 1.07 s.
+    pub const LATERAL_DISPLACEMENT: &str = "lateral_displacement_m";
 }
 
 /// Signal column names of timeseries.parquet.
@@ -349,6 +379,144 @@ pub const HANDLING_METRICS: [HandlingMetric; 8] = [
     }),
 ];
 
+/// A standard-manoeuvre metric and how it is read off the metrics of a run.
+pub type StandardMetric = (Metric, fn(&StandardMetrics) -> Option<f64>);
+
+/// Metrics of the standard manoeuvres (docs/model.md §14), each null on rows of the manoeuvres
+/// it does not apply to, on ride rows and on failed runs.
+pub const STANDARD_METRICS: [StandardMetric; 15] = [
+    (
+        def(metric::YAW_RATE_GAIN, "r/δ", "1/s", "step steer and J-turn: steady-state yaw rate per road-wheel angle"),
+        |m| m.yaw_rate.map(|r| r.gain),
+    ),
+    (
+        def(
+            metric::YAW_RATE_RESPONSE_TIME,
+            "T_r",
+            "s",
+            "step steer and J-turn: time from 50 % steer to 90 % of the steady yaw rate",
+        ),
+        |m| m.yaw_rate.map(|r| r.response_time_s),
+    ),
+    (
+        def(
+            metric::YAW_RATE_PEAK_TIME,
+            "T_r,pk",
+            "s",
+            "step steer and J-turn: time from 50 % steer to the first yaw-rate peak above steady state (null without overshoot)",
+        ),
+        |m| m.yaw_rate.and_then(|r| r.peak_time_s),
+    ),
+    (
+        def(
+            metric::YAW_RATE_OVERSHOOT,
+            "U_r",
+            "1",
+            "step steer and J-turn: (first yaw-rate peak - steady state)/steady state, 0 without overshoot",
+        ),
+        |m| m.yaw_rate.map(|r| r.overshoot),
+    ),
+    (
+        def(
+            metric::LATERAL_ACC_GAIN,
+            "a_y/δ",
+            "m/s^2/rad",
+            "step steer and J-turn: steady-state lateral acceleration per road-wheel angle",
+        ),
+        |m| m.lateral_acc.map(|r| r.gain),
+    ),
+    (
+        def(
+            metric::LATERAL_ACC_RESPONSE_TIME,
+            "T_a",
+            "s",
+            "step steer and J-turn: time from 50 % steer to 90 % of the steady lateral acceleration",
+        ),
+        |m| m.lateral_acc.map(|r| r.response_time_s),
+    ),
+    (
+        def(
+            metric::LATERAL_ACC_PEAK_TIME,
+            "T_a,pk",
+            "s",
+            "step steer and J-turn: time from 50 % steer to the first lateral-acceleration peak above steady state (null without overshoot)",
+        ),
+        |m| m.lateral_acc.and_then(|r| r.peak_time_s),
+    ),
+    (
+        def(
+            metric::LATERAL_ACC_OVERSHOOT,
+            "U_a",
+            "1",
+            "step steer and J-turn: (first lateral-acceleration peak - steady state)/steady state, 0 without overshoot",
+        ),
+        |m| m.lateral_acc.map(|r| r.overshoot),
+    ),
+    (
+        def(
+            metric::TWO_WHEEL_LIFT_ONSET,
+            "t_lift2",
+            "s",
+            "standard manoeuvres: first time both wheels of one side were off the ground (null if never)",
+        ),
+        |m| m.two_wheel_lift_onset_s,
+    ),
+    (
+        def(
+            metric::TWO_WHEEL_LIFT_DURATION,
+            "T_lift2",
+            "s",
+            "standard manoeuvres: time both wheels of one side were off the ground",
+        ),
+        |m| m.two_wheel_lift_duration_s,
+    ),
+    (
+        def(
+            metric::SIS_HANDWHEEL_A,
+            "A",
+            "deg",
+            "fishhook and sine with dwell: handwheel angle at the SIS target lateral acceleration",
+        ),
+        |m| m.sis_handwheel_a_deg,
+    ),
+    (
+        def(
+            metric::HANDWHEEL_AMPLITUDE,
+            "δ_H,max",
+            "deg",
+            "fishhook and sine with dwell: handwheel amplitude scale x A",
+        ),
+        |m| m.handwheel_amplitude_deg,
+    ),
+    (
+        def(
+            metric::YAW_RATE_RATIO_1S,
+            "ψ_1.0",
+            "1",
+            "sine with dwell: yaw rate at COS + 1.0 s over the first yaw-rate peak after the second steer peak",
+        ),
+        |m| m.yaw_rate_ratio_1s,
+    ),
+    (
+        def(
+            metric::YAW_RATE_RATIO_1_75S,
+            "ψ_1.75",
+            "1",
+            "sine with dwell: yaw rate at COS + 1.75 s over the same peak",
+        ),
+        |m| m.yaw_rate_ratio_1_75s,
+    ),
+    (
+        def(
+            metric::LATERAL_DISPLACEMENT,
+            "Y_1.07",
+            "m",
+            "sine with dwell: lateral displacement of the CG 1.07 s after the beginning of steer, towards the first steer",
+        ),
+        |m| m.lateral_displacement_m,
+    ),
+];
+
 /// Ride metrics (docs/model.md §9), null on handling rows and failed runs.
 pub const RIDE_METRICS: [RideMetric; 6] = [
     (def(metric::SIGMA_X, "σ_x", "m/s^2", "Wd-weighted rms a_x"), |r| r.x_m_s2),
@@ -380,9 +548,9 @@ pub fn metrics() -> impl Iterator<Item = Metric> {
     HANDLING_METRICS.iter().map(|m| m.0).chain(RIDE_METRICS.iter().map(|m| m.0))
 }
 
-/// The metric of a column name.
+/// The metric of a column name, the standard-manoeuvre metrics included.
 pub fn find_metric(name: &str) -> Option<Metric> {
-    metrics().find(|m| m.name == name)
+    metrics().chain(STANDARD_METRICS.iter().map(|m| m.0)).find(|m| m.name == name)
 }
 
 /// The integrator columns of a handling row.
@@ -469,7 +637,7 @@ pub fn runs() -> &'static Layout {
             Category,
             true,
             Unit::None,
-            "steering input of a handling run: sine or table (null for ride)",
+            "steering input of a handling run: sine, table, step, j_turn, fishhook or sine_dwell (null for ride)",
         ));
         c.extend(manoeuvre.into_iter().map(parameter_column));
         c.extend([
@@ -525,6 +693,9 @@ pub fn runs() -> &'static Layout {
             Unit::None,
             "a wheel left the ground (null for ride and failed runs)",
         ));
+        for (m, _) in &STANDARD_METRICS {
+            c.push(Column::new(m.name, Float, true, Unit::Of(m.unit), m.description));
+        }
         for (m, _) in &RIDE_METRICS {
             c.push(Column::new(m.name, Float, true, Unit::Of(m.unit), ride_description(m.name)));
         }
@@ -753,6 +924,9 @@ pub fn timeseries() -> &'static Layout {
     })
 }
 
+mod modes;
+pub use modes::{modal, modes};
+
 /// The ride PSD curves of `dhis ride --psd`.
 pub fn psd() -> &'static Layout {
     static L: OnceLock<Layout> = OnceLock::new();
@@ -774,8 +948,8 @@ pub fn psd() -> &'static Layout {
 }
 
 /// Every layout, in the order the schema document lists them.
-pub fn layouts() -> [&'static Layout; 4] {
-    [runs(), sensitivity(), timeseries(), psd()]
+pub fn layouts() -> [&'static Layout; 5] {
+    [runs(), sensitivity(), timeseries(), modes(), psd()]
 }
 
 /// The layout named by a file's `dhis.layout`.
@@ -823,7 +997,7 @@ pub fn markdown() -> String {
          | key | meaning |\n|---|---|\n",
     );
     let keys = [
-        (key::LAYOUT, "the file's layout: `runs`, `sensitivity`, `timeseries` or `psd`"),
+        (key::LAYOUT, "the file's layout: `runs`, `sensitivity`, `timeseries`, `modes` or `psd`"),
         (key::SCHEMA_VERSION, "version of these layouts"),
         (key::VERSION, "the dhis version that wrote the file"),
         (key::COMMIT, "the git commit dhis was built from (absent when built outside a git checkout)"),
@@ -854,7 +1028,9 @@ pub fn markdown() -> String {
          ## A study folder\n\n\
          `runs.parquet` always; `sensitivity.parquet` and `sensitivity.md` for `oat`, `sobol` and \
          `morris` designs (`dhis analyze DIR` rewrites them from runs.parquet alone); \
-         `timeseries.parquet` when the study says `timeseries = true`. Because every runs.parquet \
+         `timeseries.parquet` when the study says `timeseries = true`; `modes.parquet` when its \
+         `analyses` include `modes` (runs.parquet has no rows of that analysis: join on `study`, \
+         `run`, `suspension`, or read the parameter columns modes.parquet carries). Because every runs.parquet \
          has the same columns, the folders of many studies read as one table:\n\n\
          ```python\n\
          pl.scan_parquet(\"results/*/runs.parquet\").collect()      # polars\n\

@@ -34,14 +34,17 @@ pub enum Analysis {
     Handling,
     /// Frequency-domain ride comfort of docs/model.md §9.
     Ride,
+    /// Every mode of the linearised vehicle, docs/model.md §13 (rows of modes.parquet).
+    Modes,
 }
 
 impl Analysis {
-    /// `handling` or `ride`.
+    /// `handling`, `ride` or `modes`.
     pub fn name(self) -> &'static str {
         match self {
             Analysis::Handling => "handling",
             Analysis::Ride => "ride",
+            Analysis::Modes => "modes",
         }
     }
 }
@@ -374,8 +377,17 @@ struct RawStudy {
     #[serde(default)]
     road: RawRoad,
     integrator: Option<Integrator>,
+    manoeuvre: Option<RawManoeuvre>,
     design: RawDesign,
     sensitivity: Option<RawSensitivity>,
+}
+
+/// The `[manoeuvre]` table: which steering input the handling runs use (docs/model.md §8, §14);
+/// its parameters are set in `[baseline]` and the design like any other.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawManoeuvre {
+    kind: Spanned<String>,
 }
 
 #[derive(Deserialize)]
@@ -590,11 +602,12 @@ impl Study {
         let parse_analysis = |a: &str| match a {
             "handling" => Ok(Analysis::Handling),
             "ride" => Ok(Analysis::Ride),
-            other => Err(format!("unknown analysis `{other}`; valid: handling, ride")),
+            "modes" => Ok(Analysis::Modes),
+            other => Err(format!("unknown analysis `{other}`; valid: handling, ride, modes")),
         };
         let mut analyses = unique(&src, "analysis", &raw.analyses, parse_analysis)?;
         if analyses.is_empty() {
-            return Err(src.error(0, "`analyses` is empty; valid: handling, ride"));
+            return Err(src.error(0, "`analyses` is empty; valid: handling, ride, modes"));
         }
         analyses.sort();
         let mut suspensions =
@@ -610,6 +623,18 @@ impl Study {
         // Names are resolved and ranges checked per key; the cross-field rules (area order, the
         // sample grid) once every key is assigned, so the order of the keys never matters.
         let mut base = Setup::default();
+        if let Some(m) = &raw.manoeuvre {
+            let kind = m.kind.get_ref();
+            base.manoeuvre.steer = dhis_model::Steer::of_kind(kind).ok_or_else(|| {
+                src.at(
+                    &m.kind,
+                    format!(
+                        "manoeuvre.kind = \"{kind}\" is not a manoeuvre; valid: {}",
+                        dhis_model::manoeuvre::KINDS.join(", ")
+                    ),
+                )
+            })?;
+        }
         for (name, value) in &raw.baseline {
             match value.get_ref() {
                 BaselineValue::Number(v) => {
