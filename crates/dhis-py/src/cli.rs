@@ -5,9 +5,12 @@
 use std::path::PathBuf;
 
 use dhis_model::registry::{self, Setup};
-use dhis_model::{HandlingRun, Integrator, Manoeuvre, Model, Sample, Steer, SteerTable, Suspension, run_handling};
+use dhis_model::{
+    HandlingRun, Integrator, Manoeuvre, ManoeuvreRun, Model, Sample, StandardMetrics, Steer, SteerTable, Suspension,
+    run_manoeuvre,
+};
 use dhis_ride::{AxisFactors, Band, Mode, PsdPoint, Ride, RideGrid, RideSettings, RideSigma, RoadClass, RoadProfile};
-use dhis_study::schema::{self, HANDLING_METRICS, RIDE_METRICS, col, key};
+use dhis_study::schema::{self, HANDLING_METRICS, RIDE_METRICS, STANDARD_METRICS, col, key};
 use dhis_study::{io, psd_batch, timeseries_batch};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
@@ -33,8 +36,14 @@ fn parse_suspensions(names: Option<Vec<String>>) -> PyResult<Vec<Suspension>> {
     Ok(out)
 }
 
+/// A value of the `set` dict: a number, or a name for a choice (`hydraulics.dhis_valves`).
+enum Assigned {
+    Number(f64),
+    Name(String),
+}
+
 /// The `set` dict as (name, value, how it reads in messages), in its order.
-fn assignments(set: Option<&Bound<'_, PyDict>>) -> PyResult<Vec<(String, f64, String)>> {
+fn assignments(set: Option<&Bound<'_, PyDict>>) -> PyResult<Vec<(String, Assigned, String)>> {
     let Some(set) = set else { return Ok(Vec::new()) };
     let mut out = Vec::with_capacity(set.len());
     for (k, v) in set.iter() {
@@ -43,14 +52,41 @@ fn assignments(set: Option<&Bound<'_, PyDict>>) -> PyResult<Vec<(String, f64, St
         };
         let name = name.to_str()?.to_string();
         let shown = v.str().map_or_else(|_| "?".to_string(), |s| s.to_string());
-        let numeric = !v.is_instance_of::<pyo3::types::PyBool>() && !v.is_instance_of::<PyString>();
-        let value = numeric
-            .then(|| v.extract::<f64>().ok())
-            .flatten()
-            .ok_or_else(|| type_error(format!("set {name}={shown}: `{shown}` is not a number ({})", type_name(&v))))?;
+        let value = if let Ok(text) = v.cast::<PyString>() {
+            Assigned::Name(text.to_str()?.to_string())
+        } else if v.is_instance_of::<pyo3::types::PyBool>() {
+            return Err(type_error(format!("set {name}={shown}: `{shown}` is not a number (bool)")));
+        } else {
+            Assigned::Number(v.extract::<f64>().map_err(|_| {
+                type_error(format!("set {name}={shown}: `{shown}` is not a number ({})", type_name(&v)))
+            })?)
+        };
         out.push((name, value, shown));
     }
     Ok(out)
+}
+
+/// Applies one assignment as `--set NAME=VALUE` does: a choice takes a name, every other
+/// parameter a number; `handling` says whether manoeuvre parameters apply.
+fn apply(setup: &mut Setup, name: &str, value: Assigned, shown: &str, handling: bool) -> PyResult<()> {
+    let item = format!("{name}={shown}");
+    if registry::is_choice(name) {
+        let Assigned::Name(v) = value else {
+            let valid = registry::find_choice(name).map(|c| c.values.join(", ")).unwrap_or_default();
+            return Err(type_error(format!("set {item}: `{shown}` is not a name; valid: {valid}")));
+        };
+        return setup.set_choice(name, &v).map_err(|e| value_error(format!("set {item}: {e}")));
+    }
+    let p = registry::find(name).map_err(|e| value_error(format!("set {item}: {e}")))?;
+    if p.is_manoeuvre() && !handling {
+        return Err(value_error(format!(
+            "set {item}: {name} is a handling manoeuvre parameter; it does not apply to a ride evaluation"
+        )));
+    }
+    let Assigned::Number(x) = value else {
+        return Err(type_error(format!("set {item}: `{shown}` is not a number (str)")));
+    };
+    p.set(setup, x).map_err(|e| value_error(format!("set {item}: {e}")))
 }
 
 /// An integrator as the CLI writes it (`rk4[:STEP_S]`, `dopri5[:RTOL]`) or a study-file dict.
@@ -151,7 +187,7 @@ fn recorded(inputs: serde_json::Value) -> (String, String) {
 
 /// `dhis simulate`: the handling run of each suspension, its metrics and time series.
 #[pyfunction]
-#[pyo3(signature = (suspensions=None, set=None, integrator=None, steer_table=None, threads=None))]
+#[pyo3(signature = (suspensions=None, set=None, integrator=None, steer_table=None, threads=None, manoeuvre=None))]
 pub fn simulate<'py>(
     py: Python<'py>,
     suspensions: Option<Vec<String>>,
@@ -159,15 +195,26 @@ pub fn simulate<'py>(
     integrator: Option<&Bound<'py, PyAny>>,
     steer_table: Option<&Bound<'py, PyAny>>,
     threads: Option<usize>,
+    manoeuvre: Option<String>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let suspensions = parse_suspensions(suspensions)?;
     let mut setup = Setup::default();
+    if let Some(kind) = manoeuvre.as_deref() {
+        // The study-file names (`j_turn`) and the command line's (`j-turn`) alike.
+        let name = kind.replace('-', "_");
+        setup.manoeuvre.steer = Steer::of_kind(&name).ok_or_else(|| {
+            value_error(format!("manoeuvre={kind}: unknown manoeuvre; valid: sine, step, j_turn, fishhook, sine_dwell"))
+        })?;
+        if steer_table.is_some_and(|t| !t.is_none()) {
+            return Err(value_error("steer_table: a steer table is a manoeuvre of its own; leave manoeuvre= out"));
+        }
+    }
     if let Some(t) = steer_table.filter(|t| !t.is_none()) {
         setup.manoeuvre.steer = Steer::Table(steer_table_of(t)?);
     }
     // Names and ranges are checked per assignment; the cross-field rules once all are made.
     for (name, value, shown) in assignments(set)? {
-        setup.set(&name, value).map_err(|e| value_error(format!("set {name}={shown}: {e}")))?;
+        apply(&mut setup, &name, value, &shown, true)?;
     }
     setup.validate().map_err(|e| value_error(format!("set: {e}")))?;
     let (integrator, shown) = match integrator.filter(|i| !i.is_none()) {
@@ -182,16 +229,18 @@ pub fn simulate<'py>(
         .map(|&s| Model::new(&setup.params, s).map_err(|e| value_error(e.to_string())))
         .collect::<PyResult<Vec<_>>>()?;
     let manoeuvre = setup.manoeuvre.clone();
-    let runs: Vec<(HandlingRun, Vec<Sample>)> = worker::run(py, threads, None, move |_job| {
+    let ran: Vec<(ManoeuvreRun, Vec<Sample>)> = worker::run(py, threads, None, move |_job| {
         models
             .par_iter()
             .map(|model| {
                 let mut samples = Vec::new();
-                let run = run_handling(model, &manoeuvre, integrator, None, |x| samples.push(*x));
+                let run = run_manoeuvre(model, &manoeuvre, integrator, None, |x| samples.push(*x));
                 (run, samples)
             })
             .collect()
     })?;
+    let standard: Vec<Option<StandardMetrics>> = ran.iter().map(|(r, _)| r.standard).collect();
+    let runs: Vec<(HandlingRun, Vec<Sample>)> = ran.into_iter().map(|(r, samples)| (r.run, samples)).collect();
     let (inputs, hash) = recorded(serde_json::json!({
         "name": "simulate",
         "suspensions": suspensions.iter().map(|s| s.label()).collect::<Vec<_>>(),
@@ -220,6 +269,12 @@ pub fn simulate<'py>(
         columns.push((m.name, Col::Float(runs.iter().map(|(r, _)| r.metrics.as_ref().and_then(read)).collect())));
     }
     columns.push((col::WHEEL_LIFT, Col::Bool(runs.iter().map(|(r, _)| r.metrics.map(|m| m.wheel_lift)).collect())));
+    // The standard manoeuvres' metrics, where the manoeuvre has them (docs/model.md §14).
+    if setup.manoeuvre.is_standard() {
+        for (m, read) in STANDARD_METRICS.iter() {
+            columns.push((m.name, Col::Float(standard.iter().map(|s| s.as_ref().and_then(read)).collect())));
+        }
+    }
     columns.push((col::RHS_EVALS, Col::Int(runs.iter().map(|(r, _)| i64::try_from(r.stats.rhs_evals).ok()).collect())));
     columns.push((col::STATUS, Col::Category(runs.iter().map(|(r, _)| Some(r.status.label())).collect())));
     columns.push((
@@ -273,14 +328,7 @@ pub fn ride<'py>(
     let class: RoadClass = road_class.parse().map_err(|e| value_error(format!("road_class: {e}")))?;
     let mut setup = Setup::default();
     for (name, value, shown) in assignments(set)? {
-        let item = format!("{name}={shown}");
-        let p = registry::find(&name).map_err(|e| value_error(format!("set {item}: {e}")))?;
-        if p.is_manoeuvre() {
-            return Err(value_error(format!(
-                "set {item}: {name} is a handling manoeuvre parameter; it does not apply to a ride evaluation"
-            )));
-        }
-        p.set(&mut setup, value).map_err(|e| value_error(format!("set {item}: {e}")))?;
+        apply(&mut setup, &name, value, &shown, false)?;
     }
     setup.params.validate().map_err(|e| value_error(format!("set: {e}")))?;
     let params = setup.params;

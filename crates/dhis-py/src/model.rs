@@ -57,6 +57,8 @@ impl Output {
         match analysis {
             Analysis::Handling => (0..HANDLING_METRICS.len()).map(Output::Handling).collect(),
             Analysis::Ride => (0..RIDE_METRICS.len()).map(Output::Ride).collect(),
+            // A model is built for handling or ride only; modes have no runs.parquet metrics.
+            Analysis::Modes => Vec::new(),
         }
     }
 }
@@ -189,6 +191,7 @@ impl Model {
         match self.analysis() {
             Analysis::Handling => 1,
             Analysis::Ride => self.study.modes.len(),
+            Analysis::Modes => 0,
         }
     }
 
@@ -424,7 +427,7 @@ impl Model {
     #[getter]
     fn modes(&self) -> Vec<&'static str> {
         match self.analysis() {
-            Analysis::Handling => Vec::new(),
+            Analysis::Handling | Analysis::Modes => Vec::new(),
             Analysis::Ride => self.study.modes.iter().map(|m| m.name()).collect(),
         }
     }

@@ -3,11 +3,12 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use arrow::array::{ArrayRef, BooleanArray, Float64Array, StringArray};
+use arrow::array::{ArrayRef, BooleanArray, Float64Array, ListBuilder, StringArray, StringBuilder};
 use arrow::datatypes::{DataType, Field, Schema};
 use arrow::record_batch::RecordBatch;
+use dhis_model::params::ChoiceSpec;
 use dhis_model::registry;
-use dhis_study::{RunError, RunOptions, Study, Summary};
+use dhis_study::{Analysis, RunError, RunOptions, Study, Summary};
 use pyo3::exceptions::{PyKeyboardInterrupt, PyOSError, PyRuntimeError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
@@ -16,36 +17,56 @@ use crate::convert::{self, load_study};
 use crate::tables::{read_parquet, to_pyarrow};
 use crate::{value_error, worker};
 
-/// Every registered parameter, as `dhis params --format json` lists them, one row each.
+/// Every registered parameter, as `dhis params --format json` lists them, one row each: the
+/// numeric parameters, then the choices (a name from `values`; their numeric columns are null).
 #[pyfunction]
 pub fn params(py: Python<'_>) -> PyResult<Bound<'_, PyAny>> {
     let ps: Vec<registry::Parameter> = registry::parameters().collect();
-    let text = |f: fn(registry::Parameter) -> &'static str| -> ArrayRef {
-        Arc::new(StringArray::from(ps.iter().map(|p| f(*p)).collect::<Vec<_>>()))
+    let cs: Vec<&ChoiceSpec> = registry::choices().collect();
+    let text = |f: fn(registry::Parameter) -> &'static str, c: fn(&ChoiceSpec) -> Option<&'static str>| -> ArrayRef {
+        Arc::new(StringArray::from(
+            ps.iter().map(|p| Some(f(*p))).chain(cs.iter().map(|x| c(x))).collect::<Vec<Option<&str>>>(),
+        ))
     };
     let float = |f: &dyn Fn(registry::Parameter) -> Option<f64>| -> ArrayRef {
-        Arc::new(Float64Array::from(ps.iter().map(|p| f(*p)).collect::<Vec<_>>()))
+        Arc::new(Float64Array::from(ps.iter().map(|p| f(*p)).chain(cs.iter().map(|_| None)).collect::<Vec<_>>()))
     };
-    let flag = |f: &dyn Fn(registry::Parameter) -> bool| -> ArrayRef {
-        Arc::new(BooleanArray::from(ps.iter().map(|p| f(*p)).collect::<Vec<_>>()))
+    let flag = |f: &dyn Fn(registry::Parameter) -> bool, c: Option<bool>| -> ArrayRef {
+        Arc::new(BooleanArray::from(ps.iter().map(|p| Some(f(*p))).chain(cs.iter().map(|_| c)).collect::<Vec<_>>()))
     };
+    let mut values = ListBuilder::new(StringBuilder::new());
+    for _ in &ps {
+        values.append_null();
+    }
+    for c in &cs {
+        values.append_value(c.values.iter().map(|v| Some(*v)));
+    }
+    let default_choice: ArrayRef = Arc::new(StringArray::from(
+        ps.iter().map(|_| None).chain(cs.iter().map(|c| Some(c.default_value()))).collect::<Vec<Option<&str>>>(),
+    ));
     let columns: Vec<(&str, ArrayRef, &str)> = vec![
-        ("name", text(registry::Parameter::name), "dotted name, as in study files, --set and runs.parquet"),
-        ("symbol", text(registry::Parameter::symbol), "symbol; `_` starts a subscript"),
-        ("unit", text(registry::Parameter::unit), "unit of the value"),
-        ("default", float(&|p| p.default_value()), "default value"),
+        (
+            "name",
+            text(registry::Parameter::name, |c| Some(c.name)),
+            "dotted name, as in study files, --set and runs.parquet",
+        ),
+        ("symbol", text(registry::Parameter::symbol, |c| Some(c.symbol)), "symbol; `_` starts a subscript"),
+        ("unit", text(registry::Parameter::unit, |_| None), "unit of the value (null for a choice)"),
+        ("default", float(&|p| p.default_value()), "default value (null for a choice)"),
         ("min", float(&|p| Some(p.range().min)), "lower end of the valid range"),
-        ("min_inclusive", flag(&|p| p.range().min_inclusive), "whether min itself is valid"),
+        ("min_inclusive", flag(&|p| p.range().min_inclusive, None), "whether min itself is valid"),
         ("max", float(&|p| Some(p.range().max)), "upper end of the valid range (may be inf)"),
-        ("max_inclusive", flag(&|p| p.range().max_inclusive), "whether max itself is valid"),
-        ("derived", flag(&|p| p.derived()), "set through stored fields (ΔA_f, λ_Af, R_g1/R_g2)"),
-        ("manoeuvre", flag(&|p| p.is_manoeuvre()), "a handling manoeuvre parameter"),
-        ("description", text(registry::Parameter::description), "what it is"),
+        ("max_inclusive", flag(&|p| p.range().max_inclusive, None), "whether max itself is valid"),
+        ("derived", flag(&|p| p.derived(), Some(false)), "set through stored fields (ΔA_f, λ_Af, R_g1/R_g2)"),
+        ("manoeuvre", flag(&|p| p.is_manoeuvre(), Some(false)), "a handling manoeuvre parameter"),
+        ("description", text(registry::Parameter::description, |c| Some(c.description)), "what it is"),
+        ("values", Arc::new(values.finish()), "the valid names of a choice (null for a number)"),
+        ("default_choice", default_choice, "the default name of a choice (null for a number)"),
     ];
     let fields: Vec<Field> = columns
         .iter()
         .map(|(name, a, desc)| {
-            Field::new(*name, a.data_type().clone(), *name == "default")
+            Field::new(*name, a.data_type().clone(), a.null_count() > 0 || *name == "default")
                 .with_metadata(std::collections::HashMap::from([("description".to_string(), desc.to_string())]))
         })
         .collect();
@@ -124,6 +145,7 @@ pub fn salib_problem<'py>(
 struct Ran {
     runs: (Vec<RecordBatch>, arrow::datatypes::SchemaRef),
     timeseries: Option<(Vec<RecordBatch>, arrow::datatypes::SchemaRef)>,
+    modes: Option<(Vec<RecordBatch>, arrow::datatypes::SchemaRef)>,
     sensitivity: Option<(Vec<RecordBatch>, arrow::datatypes::SchemaRef)>,
     markdown: Option<String>,
     summary: Summary,
@@ -143,17 +165,7 @@ enum RunFailure {
 fn py_error(name: &str, f: RunFailure) -> PyErr {
     match f {
         RunFailure::Run(e @ RunError::Interrupted { .. }) => PyKeyboardInterrupt::new_err(format!("{name}: {e}")),
-        RunFailure::Run(
-            e @ (RunError::Lock(_)
-            | RunError::OtherStudy { .. }
-            | RunError::OtherResults { .. }
-            | RunError::Unfinished { .. }
-            | RunError::Foreign { .. }
-            | RunError::Manifest { .. }
-            | RunError::Rebuild { .. }
-            | RunError::Shard { .. }
-            | RunError::MissingChunks { .. }),
-        ) => value_error(e.to_string()),
+        RunFailure::Run(e) if e.is_refusal() => value_error(e.to_string()),
         RunFailure::Run(RunError::File(e @ dhis_study::FileError::Io { .. })) => PyOSError::new_err(e.to_string()),
         RunFailure::Run(e) => PyRuntimeError::new_err(format!("running {name}: {e}")),
         RunFailure::Read(e) => PyOSError::new_err(e),
@@ -165,6 +177,7 @@ fn read_back(study: &Study, out: &Path, summary: Summary) -> Result<Ran, RunFail
     let read = |f: &str| read_parquet(&out.join(f)).map_err(RunFailure::Read);
     let runs = read("runs.parquet")?;
     let timeseries = if study.timeseries { Some(read("timeseries.parquet")?) } else { None };
+    let modes = if study.analyses.contains(&Analysis::Modes) { Some(read("modes.parquet")?) } else { None };
     let sensitivity = if out.join("sensitivity.parquet").is_file() { Some(read("sensitivity.parquet")?) } else { None };
     let md = out.join("sensitivity.md");
     let markdown = if md.is_file() {
@@ -172,7 +185,7 @@ fn read_back(study: &Study, out: &Path, summary: Summary) -> Result<Ran, RunFail
     } else {
         None
     };
-    Ok(Ran { runs, timeseries, sensitivity, markdown, summary })
+    Ok(Ran { runs, timeseries, modes, sensitivity, markdown, summary })
 }
 
 /// Runs a study (path or dict) in memory, or into the folder `out`; returns a dict of pyarrow
@@ -201,6 +214,7 @@ pub fn run<'py>(
             dhis_study::run_in_memory(&study, &job.stop, job.progress.as_ref()).map_err(RunFailure::Run).map(|m| Ran {
                 runs: one(m.runs),
                 timeseries: m.timeseries.map(one),
+                modes: m.modes.map(one),
                 sensitivity: m.sensitivity.map(one),
                 markdown: m.markdown,
                 summary: m.summary,
@@ -227,6 +241,7 @@ pub fn run<'py>(
         t.map(|(b, s)| to_pyarrow(py, b, s)).transpose()
     };
     d.set_item("timeseries", table(ran.timeseries)?)?;
+    d.set_item("modes", table(ran.modes)?)?;
     d.set_item("sensitivity", table(ran.sensitivity)?)?;
     d.set_item("markdown", ran.markdown)?;
     let s = &ran.summary;

@@ -29,8 +29,11 @@ def test_params_lists_every_registered_parameter_with_its_range():
         "derived",
         "manoeuvre",
         "description",
+        "values",
+        "default_choice",
     ]
     assert t.schema.field("default").type == pa.float64()
+    assert t.schema.field("values").type == pa.list_(pa.string())
     assert t.schema.field("min_inclusive").type == pa.bool_()
     rows = {r["name"]: r for r in t.to_pylist()}
     p0 = rows[P0]
@@ -44,8 +47,24 @@ def test_params_matches_the_cli(cli):
     got = dhis.params().to_pylist()
     assert len(got) == len(want)
     for g, w in zip(got, want):
+        if "values" in w:  # a choice: its default is a name, in its own column
+            w = dict(w, default_choice=w.pop("default"), default=None)
         for k, v in w.items():
             assert g[k] == v or (v is None and g[k] is None), (w["name"], k, g[k], v)
+    assert [g["name"] for g in got if g["values"] is not None] == ["hydraulics.dhis_valves"]
+
+
+def test_choices_take_names():
+    """The DHIS valve layout is a name, in `set` as in study files and Model baselines."""
+    series = dhis.simulate(["S-III"], set={"hydraulics.dhis_valves": "series"}).metrics
+    parallel = dhis.simulate(["S-III"]).metrics
+    assert series["roll_amplitude_deg"][0].as_py() != parallel["roll_amplitude_deg"][0].as_py()
+    m = dhis.Model("S-III", baseline={"hydraulics.dhis_valves": "series"}, names=[P0])
+    assert m.evaluate([2.0])[0] == series["roll_amplitude_deg"][0].as_py()
+    with pytest.raises(ValueError, match="not a valid choice; valid: parallel, series"):
+        dhis.simulate(set={"hydraulics.dhis_valves": "serial"})
+    with pytest.raises(TypeError, match="is not a name; valid: parallel, series"):
+        dhis.simulate(set={"hydraulics.dhis_valves": 1.0})
 
 
 def test_evaluate_returns_float64_with_one_row_per_point():
@@ -195,3 +214,29 @@ def test_a_forked_child_builds_its_own_pool():
         with mp.get_context("fork").Pool(1) as pool:
             got = pool.apply(_child_evaluate)
     assert got == want
+
+
+@pytest.mark.parametrize("kind", ["step", "j-turn", "fishhook", "sine_dwell"])
+def test_simulate_runs_the_standard_manoeuvres_as_the_cli(kind, cli, tmp_path):
+    """manoeuvre= is `dhis simulate --manoeuvre`: the same time series, bit for bit, and the
+    manoeuvre's own metrics."""
+    cli("simulate", "--manoeuvre", kind.replace("_", "-"), "--suspension", "S-III", "--out", tmp_path / "ts.parquet")
+    sim = dhis.simulate(["S-III"], manoeuvre=kind)
+    import pyarrow.parquet as pq
+
+    want = pq.read_table(tmp_path / "ts.parquet")
+    got = sim.timeseries
+    assert got.column_names == want.column_names
+    for name in want.column_names:
+        assert got[name].to_pylist() == want[name].to_pylist(), name
+    m = sim.metrics.to_pylist()[0]
+    assert m["status"] == "ok"
+    if kind in ("fishhook", "sine_dwell"):
+        assert m["sis_handwheel_a_deg"] > 0
+    else:
+        assert m["sis_handwheel_a_deg"] is None
+
+
+def test_an_unknown_manoeuvre_names_the_valid_ones():
+    with pytest.raises(ValueError, match="manoeuvre=slalom: unknown manoeuvre; valid: sine, step, j_turn"):
+        dhis.simulate(manoeuvre="slalom")

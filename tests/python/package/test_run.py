@@ -116,3 +116,17 @@ def test_ride_equals_dhis_ride(tmp_path, cli):
         assert [row["suspension"], row["mode"]] == line[:2]
         assert f"{row['sigma_aw_m_s2']:.5f}" == line[7]
     assert dhis.ride("S-II").psd is None
+
+
+def test_a_modes_study_returns_the_modes_table_the_cli_writes(tmp_path, cli, repo):
+    """analyses = ["modes"]: `.modes` is modes.parquet of `dhis run`, value for value."""
+    import pyarrow.parquet as pq
+
+    study = repo / "studies" / "modes_p0.toml"
+    cli("run", study, "--out", tmp_path / "cli", "--quiet")
+    want = pq.read_table(tmp_path / "cli" / "modes.parquet")
+    got = dhis.run(study).modes
+    assert got is not None and got.num_rows == want.num_rows > 0
+    assert got.schema.equals(want.schema, check_metadata=False)
+    for name in ("run", "suspension", "mode_index", "dominant", "frequency_hz", "damping_ratio"):
+        assert got[name].to_pylist() == want[name].to_pylist(), name

@@ -592,6 +592,9 @@ class RunResult:
         sensitivity.md.
     timeseries : pyarrow.Table or None
         timeseries.parquet when the study keeps them (``timeseries = true``).
+    modes : pyarrow.Table or None
+        modes.parquet when the study's analyses include ``modes``: every mode of the
+        linearised car (frequency, damping ratio, dominant degree of freedom) per point.
     summary : Summary
         Rows ok, warned and failed.
     summaries_refused : str or None
@@ -606,6 +609,7 @@ class RunResult:
     sensitivity: pa.Table | None
     markdown: str | None
     timeseries: pa.Table | None
+    modes: pa.Table | None
     summary: Summary
     summaries_refused: str | None
     out: Path | None
@@ -684,6 +688,7 @@ def run(
         sensitivity=r["sensitivity"],
         markdown=r["markdown"],
         timeseries=r["timeseries"],
+        modes=r["modes"],
         summary=Summary(r["ok"], r["warned"], r["failed"]),
         summaries_refused=r["summaries_refused"],
         out=Path(out) if out is not None else None,
@@ -770,12 +775,14 @@ class SimulateResult:
 
 def simulate(
     suspensions: str | Sequence[str] | None = None,
-    set: Mapping[str, float] | None = None,
+    set: Mapping[str, float | str] | None = None,
     integrator: str | Mapping[str, Any] = "dopri5",
     steer_table: str | os.PathLike[str] | Mapping[str, Sequence[float]] | None = None,
     threads: int | None = None,
+    manoeuvre: str | None = None,
 ) -> SimulateResult:
-    """The paper's sine-wave steer (Figure 5), as ``dhis simulate`` runs it.
+    """A handling manoeuvre (default the paper's sine-wave steer, Figure 5), as ``dhis
+    simulate`` runs it.
 
     Parameters
     ----------
@@ -784,7 +791,8 @@ def simulate(
         separated by commas); default all three.
     set : dict of str to float, optional
         Parameter values by dotted name, ``--set NAME=VALUE`` of the CLI (names and ranges are
-        checked per assignment, cross-field rules once all are made).
+        checked per assignment, cross-field rules once all are made). A choice takes a name:
+        ``{"hydraulics.dhis_valves": "series"}``.
     integrator : str or dict, default "dopri5"
         ``"rk4[:STEP_S]"`` or ``"dopri5[:RTOL]"``, or a study-file ``[integrator]`` dict.
     steer_table : str, os.PathLike or dict, optional
@@ -793,11 +801,18 @@ def simulate(
         "road_wheel_deg": [...]}``.
     threads : int, optional
         Worker threads (the suspensions run in parallel).
+    manoeuvre : str, optional
+        ``"sine"`` (default), ``"step"`` (ISO 7401), ``"j_turn"``, ``"fishhook"`` (NHTSA) or
+        ``"sine_dwell"`` (FMVSS 126), as ``--manoeuvre`` (``"j-turn"`` and ``"sine-dwell"``
+        too); its parameters are set with ``set={"manoeuvre.KIND.NAME": value}``
+        (docs/model.md §14).
 
     Returns
     -------
     SimulateResult
-        ``.metrics`` and ``.timeseries`` tables.
+        ``.metrics`` and ``.timeseries`` tables; for a standard manoeuvre ``.metrics`` also
+        holds its metrics (response times, gains, two-wheel lift, yaw-rate ratios, A of the
+        slowly increasing steer), in the columns of runs.parquet.
 
     Raises
     ------
@@ -811,6 +826,7 @@ def simulate(
         dict(integrator) if isinstance(integrator, Mapping) else integrator,
         _steer(steer_table),
         _threads(threads),
+        manoeuvre,
     )
     return SimulateResult(r["metrics"], r["timeseries"], r["integrator"])
 

@@ -77,6 +77,7 @@ def simulate(
     integrator: str | dict[str, Any] | None = None,
     steer_table: str | dict[str, list[float]] | None = None,
     threads: int | None = None,
+    manoeuvre: str | None = None,
 ) -> dict[str, Any]: ...
 def ride(
     suspensions: list[str] | None = None,
