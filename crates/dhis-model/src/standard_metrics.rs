@@ -379,15 +379,21 @@ mod tests {
     /// A first-order response 1 − e^(−(t − t50)/τ) reaches 90 % at τ ln 10 after t50.
     #[test]
     fn first_order_response_time_is_tau_ln10() {
+        let dt = 1e-3;
         for tau in [0.05, 0.2, 0.7] {
-            let t = grid(1e-3, 20.0);
+            let t = grid(dt, 20.0);
             let t50 = 1.0;
             let y: Vec<f64> =
                 t.iter().map(|&t| if t <= t50 { 0.0 } else { 3.0 * (1.0 - (-(t - t50) / tau).exp()) }).collect();
             let s = step_response(&t, &y, t50, 0.5).unwrap();
+            // The 90 % crossing is found by linear interpolation between samples: its error is
+            // about dt²·|y''|/(8|y'|) = dt²/(8τ); twice that bounds it.
             let err = (s.response_time_s - tau * 10f64.ln()).abs();
-            assert!(err < 1e-6, "tau {tau}: {} vs {}, error {err:e}", s.response_time_s, tau * 10f64.ln());
-            assert!((s.gain - 6.0).abs() < 1e-12);
+            let tol = dt * dt / (4.0 * tau);
+            assert!(err < tol, "tau {tau}: {} vs {}, error {err:e} (tol {tol:e})", s.response_time_s, tau * 10f64.ln());
+            // The steady state is read at the end of the record, 19 s = 27τ after t50 for the
+            // slowest τ, where the response is still 3·e^(−27) ≈ 6e-12 short of it.
+            assert!((s.gain - 6.0).abs() < 1e-10, "tau {tau}: gain {}", s.gain);
             assert_eq!(s.peak_time_s, None);
             assert_eq!(s.overshoot, 0.0);
         }

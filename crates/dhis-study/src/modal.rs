@@ -35,23 +35,10 @@ pub struct ModeRows {
 
 /// The modes of design point `i` of `study`, one entry per suspension of the study.
 pub fn point_modes(study: &Study, params: &[Parameter], i: usize) -> Vec<ModeRows> {
-    let (axis, assignments) = study.design.point(i);
-    let setup = study.point_setup(i).map_err(|e| e.to_string());
-    let fallback;
-    let used = match &setup {
-        Ok(s) => s,
-        Err(_) => {
-            fallback = study.setup();
-            &fallback
-        }
-    };
-    // Assigned values are recorded as designed, as in runs.parquet.
-    let values: Arc<[Option<f64>]> = params
-        .iter()
-        .filter(|p| !p.is_manoeuvre())
-        .map(|p| assignments.iter().find(|(n, _)| *n == p.name()).map(|a| a.1).or_else(|| p.get(used)))
-        .collect();
-    let choices: Arc<[&'static str]> = schema::choice_columns().map(|c| (c.get)(&used.params)).collect();
+    // The parameter values and choices as runs.parquet records them; modes have no manoeuvre.
+    let crate::runner::Point { axis, values, choices, setup, .. } = crate::runner::Point::new(study, params, i);
+    let values: Arc<[Option<f64>]> =
+        params.iter().zip(values.iter()).filter(|(p, _)| !p.is_manoeuvre()).map(|(_, v)| *v).collect();
     study
         .suspensions
         .iter()

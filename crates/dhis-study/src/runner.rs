@@ -1093,19 +1093,23 @@ fn guarded(
     }
 }
 
-/// What every row of one design point shares.
-struct Point {
+/// What every row of one design point shares (the rows of runs.parquet and of modes.parquet).
+pub(crate) struct Point {
     run: u64,
-    axis: Option<&'static str>,
+    /// The axis the point varies (one-at-a-time designs).
+    pub(crate) axis: Option<&'static str>,
     role: crate::study::PointRole,
-    values: Arc<[Option<f64>]>,
-    choices: Arc<[&'static str]>,
+    /// The value of each parameter of `params` at this point.
+    pub(crate) values: Arc<[Option<f64>]>,
+    /// Every registered choice's value at this point.
+    pub(crate) choices: Arc<[&'static str]>,
     manoeuvre_kind: &'static str,
-    setup: Result<dhis_model::Setup, String>,
+    /// The point's setup, or why it has none.
+    pub(crate) setup: Result<dhis_model::Setup, String>,
 }
 
 impl Point {
-    fn new(study: &Study, params: &[Parameter], i: usize) -> Self {
+    pub(crate) fn new(study: &Study, params: &[Parameter], i: usize) -> Self {
         let (axis, assignments) = study.design.point(i);
         let setup = study.point_setup(i).map_err(|e| e.to_string());
         let fallback;
