@@ -730,32 +730,62 @@ pub fn run_study(study: &Study, opts: &RunOptions<'_>, progress: &dyn Progress) 
     let mut computed = 0;
     let stopped =
         |computed: usize| opts.stop.load(Ordering::Relaxed) || opts.stop_after_chunks.is_some_and(|k| computed >= k);
-    for &c in &todo {
-        if stopped(computed) {
-            progress.finish();
-            return Err(RunError::Interrupted { done: mine.len() - todo.len() + computed, total: mine.len() });
-        }
-        let range = m.chunk_range(c);
-        let n_points = range.len() as u64;
+    // One chunk's results, computed and not yet written.
+    struct Computed {
+        c: usize,
+        rows: Vec<RunRow>,
+        series: Vec<Series>,
+        modes: Option<Vec<modal::ModeRows>>,
+    }
+    let compute = |c: usize| -> Computed {
         let results: Vec<(Vec<RunRow>, Vec<Series>)> =
-            range.into_par_iter().map(|i| guarded_point(study, &params, i, grid.as_ref())).collect();
+            m.chunk_range(c).into_par_iter().map(|i| guarded_point(study, &params, i, grid.as_ref())).collect();
         let (rows, series): (Vec<Vec<RunRow>>, Vec<Vec<Series>>) = results.into_iter().unzip();
-        let rows: Vec<RunRow> = rows.into_iter().flatten().collect();
-        if study.timeseries {
-            let series: Vec<Series> = series.into_iter().flatten().collect();
-            let meta = part_metadata(study, schema::timeseries(), c, shard);
-            write_part(&chunk_path(out, "timeseries", c), &timeseries_batch(&study.name, &series, &meta)?)?;
+        let modes = study.analyses.contains(&Analysis::Modes).then(|| chunk_modes(study, &params, m.chunk_range(c)));
+        Computed {
+            c,
+            rows: rows.into_iter().flatten().collect(),
+            series: series.into_iter().flatten().collect(),
+            modes,
         }
-        if study.analyses.contains(&Analysis::Modes) {
-            let modes = chunk_modes(study, &params, m.chunk_range(c));
+    };
+    let write = |k: Computed| -> Result<(), RunError> {
+        let c = k.c;
+        if study.timeseries {
+            let meta = part_metadata(study, schema::timeseries(), c, shard);
+            write_part(&chunk_path(out, "timeseries", c), &timeseries_batch(&study.name, &k.series, &meta)?)?;
+        }
+        if let Some(modes) = &k.modes {
             let meta = part_metadata(study, schema::modes(), c, shard);
-            write_part(&chunk_path(out, "modes", c), &modal::modes_batch(&study.name, &modes, &meta)?)?;
+            write_part(&chunk_path(out, "modes", c), &modal::modes_batch(&study.name, modes, &meta)?)?;
         }
         // The runs part is written last: its presence marks the chunk complete.
         let meta = part_metadata(study, schema::runs(), c, shard);
-        write_part(&chunk_path(out, "runs", c), &runs_batch(&study.name, &rows, &meta)?)?;
+        write_part(&chunk_path(out, "runs", c), &runs_batch(&study.name, &k.rows, &meta)?)?;
+        Ok(())
+    };
+    // Chunk c is written while chunk c + 1 is computed (the parts are the same bytes; the
+    // writing no longer leaves the other cores idle). Every computed chunk is written before
+    // the run returns, stopped or not.
+    let mut pending: Option<Computed> = None;
+    for &c in &todo {
+        if stopped(computed) {
+            if let Some(k) = pending.take() {
+                write(k)?;
+            }
+            progress.finish();
+            return Err(RunError::Interrupted { done: mine.len() - todo.len() + computed, total: mine.len() });
+        }
+        let n_points = m.chunk_range(c).len() as u64;
+        let previous = pending.take();
+        let (fresh, written) = rayon::join(|| compute(c), || previous.map_or(Ok(()), write));
+        written?;
+        pending = Some(fresh);
         computed += 1;
         progress.advance(n_points);
+    }
+    if let Some(k) = pending.take() {
+        write(k)?;
     }
     progress.finish();
     // A stop during the last chunk still stops: the parts are kept and --resume assembles them.
