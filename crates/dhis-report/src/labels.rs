@@ -38,20 +38,9 @@ impl ParamLabel {
     }
 }
 
-/// A schema unit as a person reads it (Unicode superscripts, which figures raise as rich text).
-pub fn display_unit(unit: &'static str) -> &'static str {
-    match unit {
-        "cm^2" => "cm²",
-        "m/s^2" => "m/s²",
-        "rad/s^2" => "rad/s²",
-        "Pa s/m^3" => "Pa·s/m³",
-        "kg m^2" => "kg·m²",
-        "N s/m" => "N·s/m",
-        "m^3" => "m³",
-        "1" => "–",
-        other => other,
-    }
-}
+/// A schema unit as a person reads it (Unicode superscripts, which figures raise as rich text):
+/// the schema's own reading, so a table and a figure never spell a unit differently.
+pub use dhis_study::schema::display_unit;
 
 /// How any registered parameter is shown; a name the registry does not know is shown as it is.
 pub fn param(name: &str) -> ParamLabel {

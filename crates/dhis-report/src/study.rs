@@ -150,6 +150,24 @@ fn is_zero(v: Option<f64>) -> bool {
 }
 
 /// Why a suspension's statistic is zero (or absent) for every factor.
+/// The line that stands for the metrics whose `statistics` are all zero (`zero`): one that
+/// says why when `all` of the suspension's metrics are, else one naming them.
+fn zero_note<S: AsRef<str>>(
+    suspension: &str,
+    factors: &[Factor],
+    zero: &[S],
+    all: bool,
+    statistics: &str,
+    all_why: &str,
+) -> Row {
+    Row::Note(if all {
+        format!("{suspension}: {} — {statistics} for every factor and metric{all_why}", why_zero(suspension, factors))
+    } else {
+        let names: Vec<&str> = zero.iter().map(AsRef::as_ref).collect();
+        format!("{suspension}: {}: {statistics} for every factor (constant over the design)", names.join(", "))
+    })
+}
+
 fn why_zero(suspension: &str, factors: &[Factor]) -> &'static str {
     let hydraulic = !factors.is_empty() && factors.iter().all(|f| f.name.starts_with("hydraulics."));
     if suspension == "S-I" && hydraulic { "no hydraulics" } else { "its metrics do not vary over the design" }
@@ -943,19 +961,14 @@ impl Builder<'_> {
             }
             if !missing.is_empty() {
                 let all = missing.len() == metrics_of(&c.analysis).len();
-                out.push(Row::Note(if all {
-                    format!(
-                        "{}: {} — S_1 = S_T = 0 for every factor and metric (they do not vary over the design)",
-                        c.suspension,
-                        why_zero(&c.suspension, &f.factors)
-                    )
-                } else {
-                    format!(
-                        "{}: {}: S_1 = S_T = 0 for every factor (constant over the design)",
-                        c.suspension,
-                        missing.join(", ")
-                    )
-                }));
+                out.push(zero_note(
+                    &c.suspension,
+                    &f.factors,
+                    &missing,
+                    all,
+                    "S_1 = S_T = 0",
+                    " (they do not vary over the design)",
+                ));
             }
             self.doc.push(Block::Heading(3, format!("{}, {}", c.suspension, mode_words(c.mode.as_deref()))));
             self.doc.push(table(header, out, 2));
@@ -1085,19 +1098,7 @@ impl Builder<'_> {
                         .iter()
                         .filter(|m| find(&c, m, "mu_star", &f.factors[0].name).is_some())
                         .count();
-                out.push(Row::Note(if all {
-                    format!(
-                        "{}: {} — μ* = σ = 0 for every factor and metric",
-                        c.suspension,
-                        why_zero(&c.suspension, &f.factors)
-                    )
-                } else {
-                    format!(
-                        "{}: {}: μ* = σ = 0 for every factor (constant over the design)",
-                        c.suspension,
-                        zero.join(", ")
-                    )
-                }));
+                out.push(zero_note(&c.suspension, &f.factors, &zero, all, "μ* = σ = 0", ""));
             }
             self.doc.push(Block::Heading(3, format!("{}, {}", c.suspension, mode_words(c.mode.as_deref()))));
             self.doc.push(table(header, out, 2));
