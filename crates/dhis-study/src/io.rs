@@ -208,6 +208,21 @@ fn writer_properties(metadata: &[(String, String)]) -> WriterProperties {
         .build()
 }
 
+/// A schema's metadata in key order, as every file writes it.
+fn sorted_metadata(schema: &SchemaRef) -> Vec<(String, String)> {
+    schema.metadata().iter().map(|(k, v)| (k.clone(), v.clone())).collect::<BTreeMap<_, _>>().into_iter().collect()
+}
+
+/// The bytes [`write_parquet`] writes for `batch` (the same writer, in memory), for a caller
+/// that also needs them, as a part's checksum does; `path` only names it in errors.
+pub fn parquet_bytes(path: &Path, batch: &RecordBatch) -> Result<Vec<u8>, FileError> {
+    let schema = batch.schema();
+    let metadata = sorted_metadata(&schema);
+    let mut w = ArrowWriter::try_new(Vec::new(), schema, Some(writer_properties(&metadata))).map_err(pq_err(path))?;
+    w.write(batch).map_err(pq_err(path))?;
+    w.into_inner().map_err(pq_err(path))
+}
+
 /// A Parquet file being written beside its final path; [`ParquetSink::finish`] renames it into
 /// place, and dropping it unfinished removes the partial file.
 pub struct ParquetSink {
@@ -223,13 +238,7 @@ impl ParquetSink {
             fs::create_dir_all(dir).map_err(io_err(dir))?;
         }
         let tmp = partial_path(path);
-        let metadata: Vec<(String, String)> = schema
-            .metadata()
-            .iter()
-            .map(|(k, v)| (k.clone(), v.clone()))
-            .collect::<BTreeMap<_, _>>()
-            .into_iter()
-            .collect();
+        let metadata = sorted_metadata(&schema);
         let file = File::create(&tmp).map_err(io_err(&tmp))?;
         match ArrowWriter::try_new(file, schema, Some(writer_properties(&metadata))) {
             Ok(writer) => Ok(Self { path: path.to_path_buf(), tmp, writer: Some(writer) }),
