@@ -7,9 +7,10 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use dhis_gsa::{
-    BootstrapSettings, FailurePolicy, GsaError, Matrix, morris_analyze, morris_retain, rows_per_base, sobol_analyze,
-    sobol_retain,
+    BootstrapSettings, FailurePolicy, GsaError, Matrix, MorrisIndices, MorrisRetained, SobolIndices, SobolRetained,
+    morris_analyze, morris_retain, rows_per_base, sobol_analyze, sobol_retain,
 };
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::analysis::{AnalysisError, md_symbol, rank_rows, sig, write_sensitivity};
@@ -180,6 +181,12 @@ struct Rows {
     metrics: Vec<(&'static str, Vec<Option<f64>>)>,
 }
 
+/// The retained rows and the indices of one metric, computed before its rows are built.
+enum Estimate {
+    Sobol(Result<(SobolRetained, Result<SobolIndices, GsaError>), GsaError>),
+    Morris(Result<(MorrisRetained, Result<MorrisIndices, GsaError>), GsaError>),
+}
+
 /// What the analysis did, for the command line.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct GsaSummary {
@@ -300,14 +307,37 @@ pub fn summarize(spec: &GsaSpec, f: &Frame) -> Result<(Vec<SensitivityRow>, Stri
             }
             _ => None,
         };
-        for (metric, values) in &data.metrics {
+        // The estimates of every metric at once (the bootstrap is most of the serial time of a
+        // study): the metrics are independent and each resamples from the same seed, so the
+        // numbers do not depend on the thread count; the rows are then built in metric order.
+        let estimates: Vec<Option<Estimate>> = data
+            .metrics
+            .par_iter()
+            .map(|(_, values)| {
+                if values.iter().all(Option::is_none) {
+                    return None;
+                }
+                let failed: Vec<bool> =
+                    data.status.iter().zip(values).map(|(s, v)| *s == Status::Failed || v.is_none()).collect();
+                let y: Vec<f64> = values.iter().map(|v| v.unwrap_or(f64::NAN)).collect();
+                match (spec.method, x.as_ref()) {
+                    (Method::Sobol, _) => Some(Estimate::Sobol(
+                        sobol_retain(&y, &failed, d, spec.second_order, policy).map(|kept| {
+                            let ix = sobol_analyze(&kept.y, d, spec.second_order, &boot);
+                            (kept, ix)
+                        }),
+                    )),
+                    (_, Some(x)) => Some(Estimate::Morris(morris_retain(x, &y, &failed, policy).map(|kept| {
+                        let ix = morris_analyze(&kept.x, &kept.y, spec.levels, &boot);
+                        (kept, ix)
+                    }))),
+                    (_, None) => None,
+                }
+            })
+            .collect();
+        for ((metric, _), estimate) in data.metrics.iter().zip(estimates) {
             let metric = *metric;
-            if values.iter().all(Option::is_none) {
-                continue;
-            }
-            let failed: Vec<bool> =
-                data.status.iter().zip(values).map(|(s, v)| *s == Status::Failed || v.is_none()).collect();
-            let y: Vec<f64> = values.iter().map(|v| v.unwrap_or(f64::NAN)).collect();
+            let Some(estimate) = estimate else { continue };
             let what = format!(
                 "{metric} of {} {}{}",
                 group.0,
@@ -349,10 +379,10 @@ pub fn summarize(spec: &GsaSpec, f: &Frame) -> Result<(Vec<SensitivityRow>, Stri
                 warned,
                 rank: 0,
             };
-            let result = match spec.method {
-                Method::Sobol => {
-                    let kept = sobol_retain(&y, &failed, d, spec.second_order, policy).map_err(fail)?;
-                    sobol_analyze(&kept.y, d, spec.second_order, &boot).map(|ix| {
+            let result = match estimate {
+                Estimate::Sobol(estimate) => {
+                    let (kept, ix) = estimate.map_err(fail)?;
+                    ix.map(|ix| {
                         let (n, dropped) = (ix.n_base as u64, kept.dropped.len() as u64);
                         let warned = warned_in(&kept.dropped);
                         let with = |r: SensitivityRow, e: &dhis_gsa::IndexEstimate| SensitivityRow {
@@ -376,10 +406,9 @@ pub fn summarize(spec: &GsaSpec, f: &Frame) -> Result<(Vec<SensitivityRow>, Stri
                         kept.dropped.len()
                     })
                 }
-                Method::Morris | Method::Given => {
-                    let Some(x) = x.as_ref() else { continue };
-                    let kept = morris_retain(x, &y, &failed, policy).map_err(fail)?;
-                    morris_analyze(&kept.x, &kept.y, spec.levels, &boot).map(|ix| {
+                Estimate::Morris(estimate) => {
+                    let (kept, ix) = estimate.map_err(fail)?;
+                    ix.map(|ix| {
                         let (n, dropped) = (ix.trajectories as u64, kept.dropped.len() as u64);
                         let warned = warned_in(&kept.dropped);
                         for j in 0..d {
