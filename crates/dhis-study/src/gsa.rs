@@ -321,12 +321,12 @@ pub fn summarize(spec: &GsaSpec, f: &Frame) -> Result<(Vec<SensitivityRow>, Stri
                     data.status.iter().zip(values).map(|(s, v)| *s == Status::Failed || v.is_none()).collect();
                 let y: Vec<f64> = values.iter().map(|v| v.unwrap_or(f64::NAN)).collect();
                 match (spec.method, x.as_ref()) {
-                    (Method::Sobol, _) => Some(Estimate::Sobol(
-                        sobol_retain(&y, &failed, d, spec.second_order, policy).map(|kept| {
+                    (Method::Sobol, _) => {
+                        Some(Estimate::Sobol(sobol_retain(&y, &failed, d, spec.second_order, policy).map(|kept| {
                             let ix = sobol_analyze(&kept.y, d, spec.second_order, &boot);
                             (kept, ix)
-                        }),
-                    )),
+                        })))
+                    }
                     (_, Some(x)) => Some(Estimate::Morris(morris_retain(x, &y, &failed, policy).map(|kept| {
                         let ix = morris_analyze(&kept.x, &kept.y, spec.levels, &boot);
                         (kept, ix)

@@ -749,19 +749,32 @@ pub fn run_study(study: &Study, opts: &RunOptions<'_>, progress: &dyn Progress) 
             modes,
         }
     };
+    // A whole (unsharded) run appends each chunk to the final files as it writes its parts.
+    let assembler = if sharded { None } else { Some(Assembler::new(study, std::slice::from_ref(out), out)?) };
+    let assembler = std::sync::Mutex::new(assembler);
     let write = |k: Computed| -> Result<(), RunError> {
         let c = k.c;
+        let mut batches = Vec::with_capacity(3);
         if study.timeseries {
             let meta = part_metadata(study, schema::timeseries(), c, shard);
-            write_part(&chunk_path(out, "timeseries", c), &timeseries_batch(&study.name, &k.series, &meta)?)?;
+            let batch = timeseries_batch(&study.name, &k.series, &meta)?;
+            write_part(&chunk_path(out, "timeseries", c), &batch)?;
+            batches.push(("timeseries", batch));
         }
         if let Some(modes) = &k.modes {
             let meta = part_metadata(study, schema::modes(), c, shard);
-            write_part(&chunk_path(out, "modes", c), &modal::modes_batch(&study.name, modes, &meta)?)?;
+            let batch = modal::modes_batch(&study.name, modes, &meta)?;
+            write_part(&chunk_path(out, "modes", c), &batch)?;
+            batches.push(("modes", batch));
         }
         // The runs part is written last: its presence marks the chunk complete.
         let meta = part_metadata(study, schema::runs(), c, shard);
-        write_part(&chunk_path(out, "runs", c), &runs_batch(&study.name, &k.rows, &meta)?)?;
+        let batch = runs_batch(&study.name, &k.rows, &meta)?;
+        write_part(&chunk_path(out, "runs", c), &batch)?;
+        batches.push(("runs", batch));
+        if let Some(a) = assembler.lock().unwrap_or_else(|e| e.into_inner()).as_mut() {
+            a.add(c, &batches.iter().map(|(kind, b)| (*kind, b)).collect::<Vec<_>>())?;
+        }
         Ok(())
     };
     // Chunk c is written while chunk c + 1 is computed (the parts are the same bytes; the
@@ -794,8 +807,9 @@ pub fn run_study(study: &Study, opts: &RunOptions<'_>, progress: &dyn Progress) 
     }
     let mut summary =
         Summary { computed_chunks: computed, chunks: mine.len(), recomputed, shard, ..Summary::default() };
-    if !sharded {
-        let assembled = assemble(study, std::slice::from_ref(out), out)?;
+    if let Some(a) = assembler.into_inner().unwrap_or_else(|e| e.into_inner()) {
+        a.finish()?;
+        let assembled = summarize_folder(study, out, m.chunks)?;
         summary = Summary { computed_chunks: computed, recomputed: summary.recomputed, ..assembled };
         clear_parts(&parts)?;
     } else {
@@ -1012,43 +1026,18 @@ pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<(Study, Su
 /// summaries. Fails if any chunk is missing.
 pub fn assemble(study: &Study, dirs: &[PathBuf], out: &Path) -> Result<Summary, RunError> {
     let m = manifest(study);
-    let find = |kind: &str, c: usize| dirs.iter().map(|d| chunk_path(d, kind, c)).find(|p| p.exists());
-    let runs: Vec<Option<PathBuf>> = (0..m.chunks).map(|c| find("runs", c)).collect();
-    let missing: Vec<usize> = (0..m.chunks).filter(|&c| runs[c].is_none()).collect();
+    let missing: Vec<usize> =
+        (0..m.chunks).filter(|&c| !dirs.iter().any(|d| chunk_path(d, "runs", c).exists())).collect();
     if let Some(&first) = missing.first() {
         return Err(RunError::MissingChunks { missing: missing.len(), total: m.chunks, first });
     }
-    let runs: Vec<PathBuf> = runs.into_iter().flatten().collect();
-    let rows = expected_rows(study);
-    concat_parquet(
-        &runs,
-        &out.join("runs.parquet"),
-        schema::runs(),
-        study_metadata(study, schema::runs(), Some(rows)),
-    )?;
-    if study.timeseries {
-        let ts: Vec<PathBuf> = (0..m.chunks).filter_map(|c| find("timeseries", c)).collect();
-        concat_parquet(
-            &ts,
-            &out.join("timeseries.parquet"),
-            schema::timeseries(),
-            study_metadata(study, schema::timeseries(), None),
-        )?;
-    }
-    if study.analyses.contains(&Analysis::Modes) {
-        let parts: Vec<PathBuf> = (0..m.chunks).filter_map(|c| find("modes", c)).collect();
-        if parts.len() != m.chunks {
-            let first = (0..m.chunks).find(|&c| find("modes", c).is_none()).unwrap_or(0);
-            return Err(RunError::MissingChunks { missing: m.chunks - parts.len(), total: m.chunks, first });
-        }
-        concat_parquet(
-            &parts,
-            &out.join("modes.parquet"),
-            schema::modes(),
-            study_metadata(study, schema::modes(), None),
-        )?;
-    }
-    let mut summary = Summary { chunks: m.chunks, ..Summary::default() };
+    Assembler::new(study, dirs, out)?.finish()?;
+    summarize_folder(study, out, m.chunks)
+}
+
+/// The status counts and the sensitivity summaries of the assembled files in `out`.
+fn summarize_folder(study: &Study, out: &Path, chunks: usize) -> Result<Summary, RunError> {
+    let mut summary = Summary { chunks, ..Summary::default() };
     count_statuses(&out.join("runs.parquet"), &mut summary)?;
     match analysis::write_summaries(study, out) {
         Ok(_) => {}
@@ -1064,26 +1053,101 @@ pub fn assemble(study: &Study, dirs: &[PathBuf], out: &Path) -> Result<Summary, 
     Ok(summary)
 }
 
-/// Copies the batches of `parts`, in order, into one Parquet file at `path` with the final
-/// schema metadata; row groups follow [`io::ROW_GROUP_ROWS`], whatever the parts' sizes.
-fn concat_parquet(
-    parts: &[PathBuf],
-    path: &Path,
+/// One final file being assembled: its part kind, layout, final schema and sink.
+struct Assembled {
+    kind: &'static str,
     layout: &'static schema::Layout,
-    metadata: Vec<(String, String)>,
-) -> Result<(), FileError> {
-    let schema = layout.arrow_schema(&metadata);
-    let mut sink = ParquetSink::create(path, schema.clone())?;
-    for part in parts {
-        let (_, batches) = io::batches(part)?;
-        for batch in batches {
-            let batch = batch?;
-            let batch = arrow::record_batch::RecordBatch::try_new(schema.clone(), batch.columns().to_vec())
-                .map_err(|source| FileError::Arrow { layout: layout.name, source })?;
-            sink.write(&batch)?;
+    schema: arrow::datatypes::SchemaRef,
+    sink: ParquetSink,
+}
+
+/// The final files of a study (runs.parquet, and timeseries.parquet and modes.parquet when it
+/// has them), written chunk by chunk in chunk order, with the final schema metadata; row
+/// groups follow [`io::ROW_GROUP_ROWS`], whatever the parts' sizes. A chunk comes either as
+/// the batches just computed (a run feeds each chunk while it computes the next, so no serial
+/// re-reading is left at the end) or as its parts read back from `dirs` (chunks of an earlier
+/// run, or of other shards). Both give the same bytes. The files appear at their final paths
+/// only in [`Assembler::finish`]; dropped unfinished, they leave nothing behind.
+struct Assembler {
+    dirs: Vec<PathBuf>,
+    chunks: usize,
+    /// The next chunk to append.
+    next: usize,
+    files: Vec<Assembled>,
+}
+
+impl Assembler {
+    fn new(study: &Study, dirs: &[PathBuf], out: &Path) -> Result<Self, RunError> {
+        let m = manifest(study);
+        let mut kinds = vec![("runs", schema::runs(), Some(expected_rows(study)))];
+        if study.timeseries {
+            kinds.push(("timeseries", schema::timeseries(), None));
         }
+        if study.analyses.contains(&Analysis::Modes) {
+            kinds.push(("modes", schema::modes(), None));
+        }
+        let mut files = Vec::with_capacity(kinds.len());
+        for (kind, layout, rows) in kinds {
+            let schema = layout.arrow_schema(&study_metadata(study, layout, rows));
+            let path = out.join(format!("{kind}.parquet"));
+            files.push(Assembled { kind, layout, sink: ParquetSink::create(&path, schema.clone())?, schema });
+        }
+        Ok(Self { dirs: dirs.to_vec(), chunks: m.chunks, next: 0, files })
     }
-    sink.finish()
+
+    /// Appends the parts on disk of every chunk before `until` not yet appended. A chunk
+    /// without time series parts has no series to add; a missing runs or modes part fails.
+    fn catch_up(&mut self, until: usize) -> Result<(), RunError> {
+        while self.next < until {
+            let c = self.next;
+            for f in &mut self.files {
+                let Some(part) = self.dirs.iter().map(|d| chunk_path(d, f.kind, c)).find(|p| p.exists()) else {
+                    if f.kind == "timeseries" {
+                        continue;
+                    }
+                    let absent = |c: &usize| !self.dirs.iter().any(|d| chunk_path(d, f.kind, *c).exists());
+                    let missing = (0..self.chunks).filter(absent).count();
+                    return Err(RunError::MissingChunks { missing, total: self.chunks, first: c });
+                };
+                let (_, batches) = io::batches(&part)?;
+                for batch in batches {
+                    f.append(&batch?)?;
+                }
+            }
+            self.next += 1;
+        }
+        Ok(())
+    }
+
+    /// Appends chunk `c` from its batches just computed, by part kind.
+    fn add(&mut self, c: usize, batches: &[(&str, &arrow::record_batch::RecordBatch)]) -> Result<(), RunError> {
+        self.catch_up(c)?;
+        for f in &mut self.files {
+            if let Some((_, batch)) = batches.iter().find(|(kind, _)| *kind == f.kind) {
+                f.append(batch)?;
+            }
+        }
+        self.next = c + 1;
+        Ok(())
+    }
+
+    /// Appends the chunks still to come from disk, then moves every file into place.
+    fn finish(mut self) -> Result<(), RunError> {
+        self.catch_up(self.chunks)?;
+        for f in self.files {
+            f.sink.finish()?;
+        }
+        Ok(())
+    }
+}
+
+impl Assembled {
+    /// Appends a part's batch under the final schema.
+    fn append(&mut self, batch: &arrow::record_batch::RecordBatch) -> Result<(), FileError> {
+        let batch = arrow::record_batch::RecordBatch::try_new(self.schema.clone(), batch.columns().to_vec())
+            .map_err(|source| FileError::Arrow { layout: self.layout.name, source })?;
+        self.sink.write(&batch)
+    }
 }
 
 /// [`run_point`], with any panic turned into failed rows that say so: one bad design point
