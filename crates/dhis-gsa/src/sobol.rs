@@ -186,8 +186,11 @@ impl Split {
 
     fn estimate(&self, pairs: &[(usize, usize)], out: &mut Estimates) {
         let n = self.n as f64;
-        let mean = (self.a.iter().sum::<f64>() + self.b.iter().sum::<f64>()) / (2.0 * n);
-        let var = self.a.iter().chain(&self.b).map(|v| (v - mean) * (v - mean)).sum::<f64>() / (2.0 * n);
+        let (a, b) = (&self.a, &self.b);
+        let one = |v: f64, _, _, _| v;
+        let mean = (sum_lanes(a, a, a, a, one) + sum_lanes(b, b, b, b, one)) / (2.0 * n);
+        let dev2 = |v: f64, _, _, _| (v - mean) * (v - mean);
+        let var = (sum_lanes(a, a, a, a, dev2) + sum_lanes(b, b, b, b, dev2)) / (2.0 * n);
         // SALib returns 0 where the variance is at most machine epsilon.
         if var <= f64::EPSILON {
             out.s1.fill(0.0);
@@ -196,25 +199,40 @@ impl Split {
             return;
         }
         for (j, abj) in self.ab.chunks_exact(self.n).enumerate() {
-            let mut first = 0.0;
-            let mut total = 0.0;
-            for ((&a, &b), &x) in self.a.iter().zip(&self.b).zip(abj) {
-                first += b * (x - a);
-                total += (a - x) * (a - x);
-            }
+            let first = sum_lanes(a, b, abj, abj, |a, b, x, _| b * (x - a));
+            let total = sum_lanes(a, abj, abj, abj, |a, x, _, _| (a - x) * (a - x));
             out.s1[j] = first / n / var;
             out.st[j] = 0.5 * (total / n) / var;
         }
         for (p, &(j, k)) in pairs.iter().enumerate() {
             let baj = &self.ba[j * self.n..(j + 1) * self.n];
             let abk = &self.ab[k * self.n..(k + 1) * self.n];
-            let mut sum = 0.0;
-            for (((&x, &w), &a), &b) in baj.iter().zip(abk).zip(&self.a).zip(&self.b) {
-                sum += x * w - a * b;
-            }
+            let sum = sum_lanes(baj, abk, a, b, |x, w, a, b| x * w - a * b);
             out.s2[p] = sum / n / var - out.s1[j] - out.s1[k];
         }
     }
+}
+
+/// Σ f(x_i, y_i, z_i, w_i) in eight interleaved partial sums, added pairwise at the end. The sums of
+/// one resample were single chains of dependent additions (latency-bound: the bootstrap of a
+/// 24,576-run handling study spent ≈ 0.3 s of CPU there); independent lanes vectorise. The
+/// order is fixed, so the result does not depend on the machine, and like numpy's pairwise
+/// summation it differs from a left-to-right sum by rounding only.
+#[inline]
+fn sum_lanes(x: &[f64], y: &[f64], z: &[f64], w: &[f64], f: impl Fn(f64, f64, f64, f64) -> f64) -> f64 {
+    const L: usize = 8;
+    let mut acc = [0.0; L];
+    let (xc, yc, zc, wc) = (x.chunks_exact(L), y.chunks_exact(L), z.chunks_exact(L), w.chunks_exact(L));
+    let (xr, yr, zr, wr) = (xc.remainder(), yc.remainder(), zc.remainder(), wc.remainder());
+    for (((xs, ys), zs), ws) in xc.zip(yc).zip(zc).zip(wc) {
+        for l in 0..L {
+            acc[l] += f(xs[l], ys[l], zs[l], ws[l]);
+        }
+    }
+    for (l, (((&a, &b), &c), &d)) in xr.iter().zip(yr).zip(zr).zip(wr).enumerate() {
+        acc[l] += f(a, b, c, d);
+    }
+    ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]))
 }
 
 #[cfg(test)]
