@@ -655,16 +655,7 @@ pub fn weighting_config(a: WeightingArgs) -> Result<WeightingConfig> {
 }
 
 fn parse_suspensions(names: &[String]) -> Result<Vec<Suspension>> {
-    let mut suspensions = names
-        .iter()
-        .map(|s| s.parse::<Suspension>().map_err(|e| anyhow!("--suspension: {e}")))
-        .collect::<Result<Vec<_>>>()?;
-    if suspensions.is_empty() {
-        suspensions = Suspension::ALL.to_vec();
-    }
-    suspensions.sort();
-    suspensions.dedup();
-    Ok(suspensions)
+    Suspension::parse_list(names).map_err(|e| anyhow!("--suspension: {e}"))
 }
 
 #[derive(Args)]

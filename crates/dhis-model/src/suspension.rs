@@ -33,6 +33,18 @@ impl Suspension {
         }
     }
 
+    /// A list of names as the command line and the Python package take it: each parsed, in
+    /// the paper's order without repeats, and all three when the list is empty.
+    pub fn parse_list<S: AsRef<str>>(names: &[S]) -> Result<Vec<Suspension>, UnknownSuspension> {
+        let mut out = names.iter().map(|s| s.as_ref().parse()).collect::<Result<Vec<Suspension>, _>>()?;
+        if out.is_empty() {
+            out = Suspension::ALL.to_vec();
+        }
+        out.sort();
+        out.dedup();
+        Ok(out)
+    }
+
     /// Whether the suspension has a hydraulic subsystem.
     pub fn is_hydraulic(self) -> bool {
         self != Suspension::SpringDamper
@@ -60,5 +72,18 @@ impl FromStr for Suspension {
             "s-iii" | "s3" | "siii" | "dhis" => Ok(Suspension::Dhis),
             _ => Err(UnknownSuspension(s.to_string())),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_list_is_parsed_ordered_and_deduplicated_and_empty_means_all() {
+        let both = Suspension::parse_list(&["dhis", "s1", "S-III"]);
+        assert_eq!(both, Ok(vec![Suspension::SpringDamper, Suspension::Dhis]));
+        assert_eq!(Suspension::parse_list::<&str>(&[]), Ok(Suspension::ALL.to_vec()));
+        assert_eq!(Suspension::parse_list(&["s2", "s4"]), Err(UnknownSuspension("s4".into())));
     }
 }

@@ -23,17 +23,7 @@ use crate::{type_error, value_error, worker};
 
 /// `suspensions`: parsed, sorted and deduplicated; all three when none are given.
 fn parse_suspensions(names: Option<Vec<String>>) -> PyResult<Vec<Suspension>> {
-    let mut out = names
-        .unwrap_or_default()
-        .iter()
-        .map(|s| s.parse::<Suspension>().map_err(|e| value_error(format!("suspensions: {e}"))))
-        .collect::<PyResult<Vec<_>>>()?;
-    if out.is_empty() {
-        out = Suspension::ALL.to_vec();
-    }
-    out.sort();
-    out.dedup();
-    Ok(out)
+    Suspension::parse_list(&names.unwrap_or_default()).map_err(|e| value_error(format!("suspensions: {e}")))
 }
 
 /// A value of the `set` dict: a number, or a name for a choice (`hydraulics.dhis_valves`).
