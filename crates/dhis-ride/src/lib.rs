@@ -4,6 +4,7 @@
 //! evaluates it at many frequencies from one eigendecomposition, and [`Ride`] integrates the
 //! ISO 2631-1 weighted responses to an ISO 8608 road into weighted rms values.
 
+mod eigen;
 pub mod filter;
 pub mod linear;
 pub mod modes;

@@ -146,6 +146,8 @@ pub struct RideGrid {
     road_quad: Vec<f64>,
     /// |W(f_i)|² per axis of [`AXES`].
     w2: [Vec<f64>; 5],
+    /// |W(f_i)|² G_q(f_i) times the quadrature weight per axis: σ² = Σ_i this |H(f_i)|².
+    energy_weight: [Vec<f64>; 5],
     /// Forward speed, m/s.
     pub speed_m_s: f64,
     /// Settings the grid was built from.
@@ -171,9 +173,10 @@ impl RideGrid {
             .zip(&quad)
             .map(|(&f, &q)| settings.road.temporal_psd(f, speed_m_s).map(|g| g * q))
             .collect::<Result<Vec<_>, _>>()?;
-        let w2 = AXES.map(|(_, w)| f_hz.iter().map(|&f| w.magnitude(f).powi(2)).collect());
+        let w2: [Vec<f64>; 5] = AXES.map(|(_, w)| f_hz.iter().map(|&f| w.magnitude(f).powi(2)).collect());
         let w_rad_s = f_hz.iter().map(|f| 2.0 * std::f64::consts::PI * f).collect();
-        Ok(Self { f_hz, w_rad_s, quad, road_quad, w2, speed_m_s, settings: *settings })
+        let energy_weight = std::array::from_fn(|a: usize| w2[a].iter().zip(&road_quad).map(|(w, r)| w * r).collect());
+        Ok(Self { f_hz, w_rad_s, quad, road_quad, w2, energy_weight, speed_m_s, settings: *settings })
     }
 }
 
@@ -280,10 +283,22 @@ impl Ride {
     }
 
     fn sigma_mode(&self, grid: &RideGrid, mode: Mode) -> RideSigma {
-        let gain = self.gain2(mode, grid);
-        let var: [f64; 5] = std::array::from_fn(|a| {
-            gain[a].iter().zip(&grid.w2[a]).zip(&grid.road_quad).map(|((g, w2), r)| g * w2 * r).sum()
-        });
+        let var: [f64; 5] = match mode.pattern() {
+            // One input direction: integrate |H|² directly, without forming the responses
+            // (the σ of the three paper modes took 34 µs through `gain2`).
+            Some(e) => {
+                let rows: Vec<usize> = AXES.iter().map(|(o, _)| o.row()).collect();
+                let t = self.response.transfer(&rows, e);
+                let energy = self.response.weighted_energy(&t, &grid.w_rad_s, |a| &grid.energy_weight[a]);
+                std::array::from_fn(|a| energy[a])
+            }
+            None => {
+                let gain = self.gain2(mode, grid);
+                std::array::from_fn(|a| {
+                    gain[a].iter().zip(&grid.w2[a]).zip(&grid.road_quad).map(|((g, w2), r)| g * w2 * r).sum()
+                })
+            }
+        };
         let s = var.map(f64::sqrt);
         RideSigma {
             mode,
@@ -308,5 +323,82 @@ impl Ride {
             }
         }
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::response::FrequencyResponse;
+    use dhis_model::{Params, Suspension, TABLE3};
+
+    /// The defaults and both ends and the middle of every Table 3 range.
+    fn parameter_sets() -> Vec<(String, Params)> {
+        let mut sets = vec![("default".to_string(), Params::default())];
+        for t in TABLE3 {
+            for v in [t.from, 0.5 * (t.from + t.to), t.to] {
+                let mut p = Params::default();
+                p.set(t.name, v).unwrap();
+                sets.push((format!("{}={v}", t.name), p));
+            }
+        }
+        sets
+    }
+
+    #[test]
+    fn sigma_matches_faers_eigendecomposition() {
+        // The same evaluation with every block decomposed by faer's `Mat::eigen` instead of
+        // the port: every axis and the total, every mode, suspension and parameter set.
+        let modes = [Mode::Bounce, Mode::Roll, Mode::Pitch, Mode::Road];
+        let mut worst: f64 = 0.0;
+        for (label, p) in parameter_sets() {
+            for s in Suspension::ALL {
+                let model = Model::new(&p, s).unwrap();
+                let grid = RideGrid::new(&RideSettings::default(), model.u).unwrap();
+                let delay_s = model.wheelbase_m() / model.u;
+                let lin = LinearModel::new(&model).unwrap();
+                let port = Ride::from_linear(lin.clone(), delay_s).unwrap();
+                let faer = Ride { response: FrequencyResponse::with_faer(lin).unwrap(), delay_s };
+                assert!(port.response.is_split_by_parity() && faer.response.is_split_by_parity(), "{label} {s}");
+                for (a, b) in port.sigma(&grid, &modes).iter().zip(faer.sigma(&grid, &modes)) {
+                    let pairs = [
+                        (a.x_m_s2, b.x_m_s2),
+                        (a.y_m_s2, b.y_m_s2),
+                        (a.z_m_s2, b.z_m_s2),
+                        (a.roll_rad_s2, b.roll_rad_s2),
+                        (a.pitch_rad_s2, b.pitch_rad_s2),
+                        (a.total_m_s2, b.total_m_s2),
+                    ];
+                    for (k, (x, y)) in pairs.into_iter().enumerate() {
+                        // Zero by symmetry in both, or equal to 1e-9 relative.
+                        let rel = if x == y { 0.0 } else { (x - y).abs() / x.abs().max(y.abs()) };
+                        worst = worst.max(rel);
+                        assert!(rel <= 1e-9, "{label} {s} {} axis {k}: {x} vs faer {y}", a.mode);
+                    }
+                }
+            }
+        }
+        eprintln!("largest relative σ difference to faer's decomposition: {worst:e}");
+    }
+
+    #[test]
+    fn fused_sigma_matches_the_response_path() {
+        // σ of a single-pattern mode integrates |H|² directly (`weighted_energy`); the Road
+        // mode still goes through the complex responses (`gain2`), which serve as reference.
+        for s in Suspension::ALL {
+            let model = Model::new(&Params::default(), s).unwrap();
+            let grid = RideGrid::new(&RideSettings::default(), model.u).unwrap();
+            let ride = Ride::new(&model).unwrap();
+            for mode in Mode::PAPER {
+                let gain = ride.gain2(mode, &grid);
+                let fused = ride.sigma_mode(&grid, mode);
+                let fused = [fused.x_m_s2, fused.y_m_s2, fused.z_m_s2, fused.roll_rad_s2, fused.pitch_rad_s2];
+                for (a, g) in gain.iter().enumerate() {
+                    let var: f64 = g.iter().zip(&grid.w2[a]).zip(&grid.road_quad).map(|((g, w2), r)| g * w2 * r).sum();
+                    let (x, y) = (fused[a], var.sqrt());
+                    assert!((x - y).abs() <= 1e-12 * y, "{s} {mode} axis {a}: {x} vs {y}");
+                }
+            }
+        }
     }
 }
