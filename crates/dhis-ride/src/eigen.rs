@@ -9,7 +9,7 @@
 //!
 //! Why not faer's `Mat::eigen`: its general machinery (blocked Hessenberg reduction,
 //! multishift QR, workspace queries, heap buffers) costs about 22 µs per 9 × 9 parity block of
-//! the ride model, where the arithmetic is a few thousand flops; this port takes about 3–4 µs
+//! the ride model, where the arithmetic is a few thousand flops; this port takes about 5 µs
 //! per block. faer's solver stays the reference of the tests and the fallback above
 //! [`MAX_N`].
 //!
