@@ -186,11 +186,10 @@ impl Split {
 
     fn estimate(&self, pairs: &[(usize, usize)], out: &mut Estimates) {
         let n = self.n as f64;
-        let (a, b) = (&self.a, &self.b);
-        let one = |v: f64, _, _, _| v;
-        let mean = (sum_lanes(a, a, a, a, one) + sum_lanes(b, b, b, b, one)) / (2.0 * n);
-        let dev2 = |v: f64, _, _, _| (v - mean) * (v - mean);
-        let var = (sum_lanes(a, a, a, a, dev2) + sum_lanes(b, b, b, b, dev2)) / (2.0 * n);
+        let (a, b) = (&self.a[..], &self.b[..]);
+        let mean = (sum_lanes([a], |[v]| v) + sum_lanes([b], |[v]| v)) / (2.0 * n);
+        let dev2 = |[v]: [f64; 1]| (v - mean) * (v - mean);
+        let var = (sum_lanes([a], dev2) + sum_lanes([b], dev2)) / (2.0 * n);
         // SALib returns 0 where the variance is at most machine epsilon.
         if var <= f64::EPSILON {
             out.s1.fill(0.0);
@@ -199,38 +198,40 @@ impl Split {
             return;
         }
         for (j, abj) in self.ab.chunks_exact(self.n).enumerate() {
-            let first = sum_lanes(a, b, abj, abj, |a, b, x, _| b * (x - a));
-            let total = sum_lanes(a, abj, abj, abj, |a, x, _, _| (a - x) * (a - x));
+            let first = sum_lanes([a, b, abj], |[a, b, x]| b * (x - a));
+            let total = sum_lanes([a, abj], |[a, x]| (a - x) * (a - x));
             out.s1[j] = first / n / var;
             out.st[j] = 0.5 * (total / n) / var;
         }
         for (p, &(j, k)) in pairs.iter().enumerate() {
             let baj = &self.ba[j * self.n..(j + 1) * self.n];
             let abk = &self.ab[k * self.n..(k + 1) * self.n];
-            let sum = sum_lanes(baj, abk, a, b, |x, w, a, b| x * w - a * b);
+            let sum = sum_lanes([baj, abk, a, b], |[x, w, a, b]| x * w - a * b);
             out.s2[p] = sum / n / var - out.s1[j] - out.s1[k];
         }
     }
 }
 
-/// Σ f(x_i, y_i, z_i, w_i) in eight interleaved partial sums, added pairwise at the end. The sums of
-/// one resample were single chains of dependent additions (latency-bound: the bootstrap of a
-/// 24,576-run handling study spent ≈ 0.3 s of CPU there); independent lanes vectorise. The
-/// order is fixed, so the result does not depend on the machine, and like numpy's pairwise
-/// summation it differs from a left-to-right sum by rounding only.
+/// Σ_i f(column values at i) over equally long columns, in eight interleaved partial sums
+/// added pairwise at the end. The sums of one resample were single chains of dependent
+/// additions (latency-bound: the bootstrap of a 24,576-run handling study spent ≈ 0.3 s of CPU
+/// there); independent lanes vectorise. The order is fixed, so the result does not depend on
+/// the machine, and like numpy's pairwise summation it differs from a left-to-right sum by
+/// rounding only.
 #[inline]
-fn sum_lanes(x: &[f64], y: &[f64], z: &[f64], w: &[f64], f: impl Fn(f64, f64, f64, f64) -> f64) -> f64 {
+fn sum_lanes<const K: usize>(cols: [&[f64]; K], f: impl Fn([f64; K]) -> f64) -> f64 {
     const L: usize = 8;
+    let n = cols.iter().map(|c| c.len()).min().unwrap_or(0);
+    let cols = cols.map(|c| &c[..n]);
     let mut acc = [0.0; L];
-    let (xc, yc, zc, wc) = (x.chunks_exact(L), y.chunks_exact(L), z.chunks_exact(L), w.chunks_exact(L));
-    let (xr, yr, zr, wr) = (xc.remainder(), yc.remainder(), zc.remainder(), wc.remainder());
-    for (((xs, ys), zs), ws) in xc.zip(yc).zip(zc).zip(wc) {
+    let whole = n - n % L;
+    for start in (0..whole).step_by(L) {
         for l in 0..L {
-            acc[l] += f(xs[l], ys[l], zs[l], ws[l]);
+            acc[l] += f(cols.map(|c| c[start + l]));
         }
     }
-    for (l, (((&a, &b), &c), &d)) in xr.iter().zip(yr).zip(zr).zip(wr).enumerate() {
-        acc[l] += f(a, b, c, d);
+    for (l, i) in (whole..n).enumerate() {
+        acc[l] += f(cols.map(|c| c[i]));
     }
     ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]))
 }
