@@ -773,7 +773,7 @@ pub fn run_study(study: &Study, opts: &RunOptions<'_>, progress: &dyn Progress) 
         write_part(&chunk_path(out, "runs", c), &batch)?;
         batches.push(("runs", batch));
         if let Some(a) = assembler.lock().unwrap_or_else(|e| e.into_inner()).as_mut() {
-            a.add(c, &batches.iter().map(|(kind, b)| (*kind, b)).collect::<Vec<_>>())?;
+            a.add(c, &batches)?;
         }
         Ok(())
     };
@@ -1120,7 +1120,7 @@ impl Assembler {
     }
 
     /// Appends chunk `c` from its batches just computed, by part kind.
-    fn add(&mut self, c: usize, batches: &[(&str, &arrow::record_batch::RecordBatch)]) -> Result<(), RunError> {
+    fn add(&mut self, c: usize, batches: &[(&str, arrow::record_batch::RecordBatch)]) -> Result<(), RunError> {
         self.catch_up(c)?;
         for f in &mut self.files {
             if let Some((_, batch)) = batches.iter().find(|(kind, _)| *kind == f.kind) {
