@@ -601,7 +601,7 @@ fn reflect2(h: &mut Square, v: &mut Square, k: usize, n: usize, nn: usize, c: [f
 #[cfg(test)]
 mod tests {
     use super::*;
-    use dhis_model::{Model, Params, Suspension, TABLE3};
+    use dhis_model::{Model, Suspension};
     use faer::{Mat, c64};
 
     /// A deterministic uniform generator on [−1, 1) (SplitMix64), so no test dependency.
@@ -689,16 +689,8 @@ mod tests {
     /// The mirror-even and mirror-odd blocks of every suspension's state matrix, at the
     /// defaults and at both ends and the middle of every Table 3 range.
     fn ride_blocks() -> Vec<(String, Mat<f64>)> {
-        let mut sets = vec![("default".to_string(), Params::default())];
-        for t in TABLE3 {
-            for v in [t.from, 0.5 * (t.from + t.to), t.to] {
-                let mut p = Params::default();
-                p.set(t.name, v).unwrap();
-                sets.push((format!("{}={v}", t.name), p));
-            }
-        }
         let mut out = Vec::new();
-        for (label, p) in &sets {
+        for (label, p) in &crate::test_sets::parameter_sets() {
             for s in Suspension::ALL {
                 let lin = crate::LinearModel::new(&Model::new(p, s).unwrap()).unwrap();
                 out.push((format!("{label} {s} whole"), lin.a.clone()));

@@ -22,3 +22,22 @@ pub use ride::{Mode, PsdPoint, Ride, RideError, RideGrid, RideSettings, RideSigm
 pub use road::{RoadClass, RoadProfile};
 pub use synthetic::CosineRoad;
 pub use weighting::{AxisFactors, Band, Weighting};
+
+/// Parameter sets the ride tests sweep.
+#[cfg(test)]
+mod test_sets {
+    use dhis_model::{Params, TABLE3};
+
+    /// The defaults and both ends and the middle of every Table 3 range, with a label each.
+    pub(crate) fn parameter_sets() -> Vec<(String, Params)> {
+        let mut sets = vec![("default".to_string(), Params::default())];
+        for t in TABLE3 {
+            for v in [t.from, 0.5 * (t.from + t.to), t.to] {
+                let mut p = Params::default();
+                p.set(t.name, v).unwrap();
+                sets.push((format!("{}={v}", t.name), p));
+            }
+        }
+        sets
+    }
+}

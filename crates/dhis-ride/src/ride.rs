@@ -294,9 +294,7 @@ impl Ride {
             }
             None => {
                 let gain = self.gain2(mode, grid);
-                std::array::from_fn(|a| {
-                    gain[a].iter().zip(&grid.w2[a]).zip(&grid.road_quad).map(|((g, w2), r)| g * w2 * r).sum()
-                })
+                std::array::from_fn(|a| gain[a].iter().zip(&grid.energy_weight[a]).map(|(g, w)| g * w).sum())
             }
         };
         let s = var.map(f64::sqrt);
@@ -330,20 +328,8 @@ impl Ride {
 mod tests {
     use super::*;
     use crate::response::FrequencyResponse;
-    use dhis_model::{Params, Suspension, TABLE3};
-
-    /// The defaults and both ends and the middle of every Table 3 range.
-    fn parameter_sets() -> Vec<(String, Params)> {
-        let mut sets = vec![("default".to_string(), Params::default())];
-        for t in TABLE3 {
-            for v in [t.from, 0.5 * (t.from + t.to), t.to] {
-                let mut p = Params::default();
-                p.set(t.name, v).unwrap();
-                sets.push((format!("{}={v}", t.name), p));
-            }
-        }
-        sets
-    }
+    use crate::test_sets::parameter_sets;
+    use dhis_model::{Params, Suspension};
 
     #[test]
     fn sigma_matches_faers_eigendecomposition() {
