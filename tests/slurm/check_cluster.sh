@@ -8,6 +8,8 @@
 #
 # usage: tests/slurm/check_cluster.sh DHIS_BINARY WORK_DIR   (as root)
 set -euo pipefail
+# dhis output is captured before grep reads it: `dhis … | grep -q` races, since grep exits at
+# its match and a later write of dhis then ends it by SIGPIPE (141), which pipefail reports.
 repo="$(cd "$(dirname "$0")/../.." && pwd)"
 dhis="$(realpath "$1")"
 work="$(realpath -m "$2")"
@@ -51,7 +53,7 @@ dhis run "$repo/studies/table3_fine.toml" --out "$w/full" --quiet
 for f in runs.parquet sensitivity.parquet sensitivity.md; do
     cmp "$w/full/$f" "$w/runs/table3_fine/$f" || fail "$f of the merged array differs from the unsharded run"
 done
-dhis status "$w/runs/table3_fine" | grep -q "assembled: complete" || fail "status of the merged folder"
+grep -q "assembled: complete" <<<"$(dhis status "$w/runs/table3_fine")" || fail "status of the merged folder"
 say "array + merge: byte-identical to the unsharded run"
 
 # 2. A stepped array: tasks 0, 2, 4, 6 are shards 1-4.
@@ -95,7 +97,7 @@ echo "$status"
 echo "$status" | grep -q "shard 2/2 (array task 1)" || fail "dhis status does not name the cancelled task"
 echo "$status" | grep -q "sbatch --array=1 JOB_SCRIPT" || fail "dhis status does not give the resubmission"
 echo "$status" | grep -q "scontrol requeue ${job}_1" || fail "dhis status does not give the requeue"
-dhis status --format json "$w/runs/long" | grep -q '"missing_by_shard"' || fail "json status"
+grep -q '"missing_by_shard"' <<<"$(dhis status --format json "$w/runs/long")" || fail "json status"
 (cd "$w" && sbatch --parsable --array=1 --export=ALL,STUDY=long.toml,OUT=runs/long one.sbatch >/dev/null)
 drain 120
 dhis merge "$w/runs/long" >/dev/null
@@ -108,5 +110,5 @@ say "unsharded study inside an array task"
 (cd "$w" && sbatch --parsable --array=0 --wrap "dhis run studies/fig07.toml --out runs/fig07 --quiet" >/dev/null)
 drain 60
 [ -e "$w/runs/fig07/runs.parquet" ] && [ ! -e "$w/runs/fig07/parts" ] || fail "fig07 inside an array task is not a complete unsharded run"
-dhis status "$w/runs/fig07" | grep -q "assembled: complete" || fail "fig07 status"
+grep -q "assembled: complete" <<<"$(dhis status "$w/runs/fig07")" || fail "fig07 status"
 say "all Slurm checks passed in $((SECONDS - start)) s"
