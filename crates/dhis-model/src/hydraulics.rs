@@ -19,16 +19,30 @@ pub struct GasExhausted {
     pub v0_m3: f64,
 }
 
-/// Accumulator gas law p_G(V; V0) = p0 (V0 / (V0 − V))^γ, Pa, for oil volume V taken in.
+/// Accumulator gas law p_G(V; V0) = p0 (V0 / (V0 − V))^γ, Pa, for oil volume V taken in;
+/// `inv_v0` is 1 / V0, precomputed.
 #[inline]
-fn gas_pressure(p0: f64, gamma: f64, v0: f64, v: f64, name: &'static str) -> Result<f64, GasExhausted> {
+fn gas_pressure(p0: f64, gamma: f64, v0: f64, inv_v0: f64, v: f64, name: &'static str) -> Result<f64, GasExhausted> {
     let gas = v0 - v;
     if gas > 0.0 {
-        let ratio = v0 / gas;
-        // γ = 1 (isothermal) and γ = 1.4 are both common. ratio^γ as exp(γ ln ratio): the same
-        // to a few ulp and about a quarter cheaper than powf, which S-III calls four times
-        // per evaluation (docs/performance.md).
-        Ok(p0 * if gamma == 1.0 { ratio } else { (gamma * ratio.ln()).exp() })
+        // γ = 1 (isothermal) and γ = 1.4 are both common. S-III evaluates four of these per
+        // evaluation, on the chain every later force waits for, so ratio^γ is taken as
+        // exp(−γ ln(1 − V/V0)) with no powf and no division (docs/performance.md).
+        // 1 − x (x = V/V0) is rounded to u; c = (1 − u) − x is that rounding's error, exactly
+        // (Sterbenz) for u in [1/2, 2], and ln(1 − x) = ln(u + c) = ln u + c/u + O(c²), where
+        // taking c for c/u errs by c |1/u − 1|: at most half an ulp of ln u on [1/2, 2], and
+        // nothing as u → 1. So the logarithm is that of 1 − x itself, and the overpressure
+        // keeps its relative precision near the precharge state, where the ride
+        // linearisation differentiates it (ln V0 − ln(V0 − V) does not).
+        Ok(p0
+            * if gamma == 1.0 {
+                v0 / gas
+            } else {
+                let x = v * inv_v0;
+                let u = 1.0 - x;
+                let c = (1.0 - u) - x;
+                (-gamma * (u.ln() + c)).exp()
+            })
     } else {
         Err(GasExhausted { accumulator: name, volume_m3: v, v0_m3: v0 })
     }
@@ -125,6 +139,10 @@ pub struct Hydraulic {
     pub r_v: [f64; 4],
     /// Circuits A and B.
     pub circuits: [Circuit; 2],
+    /// 1 / V10, 1 / V20 and 1 / (V10 + V20), m⁻³, for the gas law.
+    inv_v10: f64,
+    inv_v20: f64,
+    inv_vt: f64,
 }
 
 impl Hydraulic {
@@ -173,6 +191,9 @@ impl Hydraulic {
             gamma: h.gamma,
             v10,
             v20,
+            inv_v10: 1.0 / v10,
+            inv_v20: 1.0 / v20,
+            inv_vt: 1.0 / (v10 + v20),
             a_top: [a_ft, a_ft, a_rt, a_rt],
             a_bottom: [a_fb, a_fb, a_rb, a_rb],
             r_v: [h.r_vf_pa_s_per_m3, h.r_vf_pa_s_per_m3, h.r_vr_pa_s_per_m3, h.r_vr_pa_s_per_m3],
@@ -200,17 +221,19 @@ impl Hydraulic {
             let circ = &self.circuits[c];
             let (g_main, g_second) = circ.names;
             out.p_node[c] = match circ.branch {
-                Branch::None => gas_pressure(self.p0, self.gamma, self.v10, v[c], g_main)? + circ.r_main * q[c],
+                Branch::None => {
+                    gas_pressure(self.p0, self.gamma, self.v10, self.inv_v10, v[c], g_main)? + circ.r_main * q[c]
+                }
                 Branch::Dynamic { r_sum } => {
-                    let p_main = gas_pressure(self.p0, self.gamma, self.v10, v[c] - x[c], g_main)?;
-                    let p_second = gas_pressure(self.p0, self.gamma, self.v20, x[c], g_second)?;
+                    let p_main = gas_pressure(self.p0, self.gamma, self.v10, self.inv_v10, v[c] - x[c], g_main)?;
+                    let p_second = gas_pressure(self.p0, self.gamma, self.v20, self.inv_v20, x[c], g_second)?;
                     let xd = (p_main - p_second + circ.r_main * q[c]) / r_sum;
                     out.x_dot[c] = xd;
                     p_second + circ.r_second * xd
                 }
                 Branch::Series { r_branch } => {
-                    let p_main = gas_pressure(self.p0, self.gamma, self.v10, v[c] - x[c], g_main)?;
-                    let p_second = gas_pressure(self.p0, self.gamma, self.v20, x[c], g_second)?;
+                    let p_main = gas_pressure(self.p0, self.gamma, self.v10, self.inv_v10, v[c] - x[c], g_main)?;
+                    let p_second = gas_pressure(self.p0, self.gamma, self.v20, self.inv_v20, x[c], g_second)?;
                     out.x_dot[c] = (p_main - p_second) / r_branch;
                     p_main + circ.r_main * q[c]
                 }
@@ -218,9 +241,8 @@ impl Hydraulic {
                     let vt = self.v10 + self.v20;
                     // G3 holds its share V20/(V10+V20) of the intake; track it so x stays meaningful.
                     out.x_dot[c] = q[c] * self.v20 / vt;
-                    let p = gas_pressure(self.p0, self.gamma, vt, v[c], g_main).map_err(|e| GasExhausted {
-                        accumulator: if g_main == "G1" { "G1+G3" } else { "G2+G4" },
-                        ..e
+                    let p = gas_pressure(self.p0, self.gamma, vt, self.inv_vt, v[c], g_main).map_err(|e| {
+                        GasExhausted { accumulator: if g_main == "G1" { "G1+G3" } else { "G2+G4" }, ..e }
                     })?;
                     p + r_eff * q[c]
                 }
@@ -323,10 +345,42 @@ mod tests {
             let n = 20_000;
             let h = v / n as f64;
             // Midpoint rule on (p_G − p0).
-            let integral: f64 =
-                (0..n).map(|k| gas_pressure(p0, gamma, v0, (k as f64 + 0.5) * h, "G").unwrap() - p0).sum::<f64>() * h;
+            let integral: f64 = (0..n)
+                .map(|k| gas_pressure(p0, gamma, v0, 1.0 / v0, (k as f64 + 0.5) * h, "G").unwrap() - p0)
+                .sum::<f64>()
+                * h;
             let e = gas_energy(p0, gamma, v0, v);
             assert!((e - integral).abs() < 1e-6 * e, "gamma {gamma}: {e} vs {integral}");
+        }
+    }
+
+    /// Guards the hot-path form of the gas law, exp(−γ ln(1 − V/V0)): within 1e-14 of
+    /// p0 (V0 / (V0 − V))^γ by `powf` from 60 % expansion to 95 % of the gas used up, and its
+    /// overpressure near the precharge state within 1e-9 relative of the first-order term
+    /// γ p0 V / V0, where the ride linearisation differentiates it.
+    #[test]
+    fn gas_law_matches_powf() {
+        let (p0, v0) = (2.5e6, 0.35e-3);
+        for gamma in [1.0, 1.25, 1.4] {
+            for k in 0..=1000 {
+                let v = v0 * (-0.6 + 1.55 * k as f64 / 1000.0);
+                let p = gas_pressure(p0, gamma, v0, 1.0 / v0, v, "G1").unwrap();
+                let want = p0 * (v0 / (v0 - v)).powf(gamma);
+                assert!((p - want).abs() <= 1e-14 * want, "γ {gamma}, V {v}: {p} vs {want}");
+            }
+            // p − p0 = γ p0 x (1 + (γ + 1) x / 2 + (γ + 1)(γ + 2) x² / 6 + …) with x = V/V0.
+            // At x ≈ 1e-8 the overpressure is ~1e-8 p0, so the few roundings of p (each
+            // ≤ 1.1e-16 p0) allow ~2e-8 of it (measured: 1.2e-8 to 2.1e-8). ln V0 − ln(V0 − V)
+            // adds up to half an ulp of ln V0 (γ × 4.4e-16 of p) and fails this (2.8e-8).
+            let mut worst: f64 = 0.0;
+            for k in 0..1000 {
+                let x = 1e-8 * (1.0 + k as f64 / 1000.0);
+                let over = gas_pressure(p0, gamma, v0, 1.0 / v0, x * v0, "G1").unwrap() - p0;
+                let series =
+                    gamma * p0 * x * (1.0 + (gamma + 1.0) * x / 2.0 + (gamma + 1.0) * (gamma + 2.0) * x * x / 6.0);
+                worst = worst.max((over - series).abs() / series);
+            }
+            assert!(worst <= 2.5e-8, "γ {gamma}: overpressure off by {worst:e} relative");
         }
     }
 
@@ -391,7 +445,7 @@ mod tests {
 
     #[test]
     fn exhausted_gas_is_an_error_not_a_nan() {
-        let e = gas_pressure(2e6, 1.4, 0.35e-3, 0.35e-3, "G1").unwrap_err();
+        let e = gas_pressure(2e6, 1.4, 0.35e-3, 1.0 / 0.35e-3, 0.35e-3, "G1").unwrap_err();
         assert_eq!(e.accumulator, "G1");
     }
 }

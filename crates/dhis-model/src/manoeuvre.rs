@@ -630,7 +630,7 @@ impl Steering<'_> {
         match *self {
             Steering::Sine { delta0, omega, start, end } => {
                 if t >= start && t <= end {
-                    delta0 * (omega * (t - start)).sin()
+                    delta0 * libm::sin(omega * (t - start))
                 } else {
                     0.0
                 }

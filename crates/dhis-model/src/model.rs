@@ -270,7 +270,7 @@ impl Model {
             m[1][0] * rhs[0] + m[1][1] * rhs[1] + m[1][2] * rhs[2],
             m[2][0] * rhs[0] + m[2][1] * rhs[1] + m[2][2] * rhs[2],
         ];
-        let (sin_psi, cos_psi) = y[idx::PSI].sin_cos();
+        let (sin_psi, cos_psi) = libm::sincos(y[idx::PSI]);
         dy[idx::X] = u * cos_psi - v * sin_psi;
         dy[idx::Y] = u * sin_psi + v * cos_psi;
         dy[idx::PSI] = r;
@@ -292,12 +292,12 @@ impl Model {
     #[inline]
     fn tyre_horizontal(&self, i: usize, fz: f64, v: f64, r: f64, steer: SteerTrig) -> (f64, f64, f64) {
         let (vx, vy) = (self.u - self.y_w[i] * r, v + self.x_w[i] * r);
-        // α = δ − atan2(v_y, v_x), taken through tan(δ − β) to spare the trigonometry.
-        let tan_beta = vy / vx;
+        // α = δ − atan2(v_y, v_x), taken through tan(δ − β) to spare the trigonometry:
+        // tan(δ − β) = (sin δ v_x − cos δ v_y) / (cos δ v_x + sin δ v_y), one division.
         let (tan_a, sd, cd) = if i < 2 {
-            ((steer.tan - tan_beta) / (1.0 + steer.tan * tan_beta), steer.sin, steer.cos)
+            ((steer.sin * vx - steer.cos * vy) / (steer.cos * vx + steer.sin * vy), steer.sin, steer.cos)
         } else {
-            (-tan_beta, 0.0, 1.0)
+            (-(vy / vx), 0.0, 1.0)
         };
         let f_ty = self.tyres[i].lateral_free_rolling(fz, tan_a, (vx * vx + vy * vy).sqrt());
         (f_ty * cd, -f_ty * sd, tan_a)
@@ -380,18 +380,17 @@ impl Model {
     }
 }
 
-/// Sine, cosine and tangent of the front steer angle, computed once per evaluation.
+/// Sine and cosine of the front steer angle, computed once per evaluation.
 #[derive(Clone, Copy)]
 struct SteerTrig {
     sin: f64,
     cos: f64,
-    tan: f64,
 }
 
 impl SteerTrig {
     fn new(delta: f64) -> Self {
-        let (sin, cos) = delta.sin_cos();
-        Self { sin, cos, tan: sin / cos }
+        let (sin, cos) = libm::sincos(delta);
+        Self { sin, cos }
     }
 }
 
