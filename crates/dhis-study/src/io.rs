@@ -198,14 +198,20 @@ impl Rows {
     }
 }
 
-/// Writer settings of every dhis Parquet file: zstd, row groups of up to [`ROW_GROUP_ROWS`]
-/// rows, the metadata as Parquet key-value pairs.
-fn writer_properties(metadata: &[(String, String)]) -> WriterProperties {
+/// Writer settings of every dhis Parquet file: row groups of up to [`ROW_GROUP_ROWS`] rows,
+/// the metadata as Parquet key-value pairs, and `compression`: zstd for the files a study
+/// leaves ([`write_parquet`], [`ParquetSink`]), LZ4 for its part files ([`part_bytes`]).
+fn writer_properties(metadata: &[(String, String)], compression: Compression) -> WriterProperties {
     WriterProperties::builder()
-        .set_compression(Compression::ZSTD(ZstdLevel::default()))
+        .set_compression(compression)
         .set_max_row_group_row_count(Some(ROW_GROUP_ROWS))
         .set_key_value_metadata(Some(metadata.iter().map(|(k, v)| KeyValue::new(k.clone(), v.clone())).collect()))
         .build()
+}
+
+/// Compression of the files a study leaves.
+fn final_compression() -> Compression {
+    Compression::ZSTD(ZstdLevel::default())
 }
 
 /// A schema's metadata in key order, as every file writes it.
@@ -213,12 +219,16 @@ fn sorted_metadata(schema: &SchemaRef) -> Vec<(String, String)> {
     schema.metadata().iter().map(|(k, v)| (k.clone(), v.clone())).collect::<BTreeMap<_, _>>().into_iter().collect()
 }
 
-/// The bytes [`write_parquet`] writes for `batch` (the same writer, in memory), for a caller
-/// that also needs them, as a part's checksum does; `path` only names it in errors.
-pub fn parquet_bytes(path: &Path, batch: &RecordBatch) -> Result<Vec<u8>, FileError> {
+/// The bytes of a part file holding `batch`, for a caller that also needs them, as a part's
+/// checksum does; `path` only names it in errors. Parts are scratch files, read back only to
+/// resume or merge, so they are LZ4-compressed: zstd creates a compression context for every
+/// page, which cost 2 % of a Sobol study's CPU over its thousands of small part pages
+/// (docs/performance.md).
+pub fn part_bytes(path: &Path, batch: &RecordBatch) -> Result<Vec<u8>, FileError> {
     let schema = batch.schema();
     let metadata = sorted_metadata(&schema);
-    let mut w = ArrowWriter::try_new(Vec::new(), schema, Some(writer_properties(&metadata))).map_err(pq_err(path))?;
+    let props = writer_properties(&metadata, Compression::LZ4_RAW);
+    let mut w = ArrowWriter::try_new(Vec::new(), schema, Some(props)).map_err(pq_err(path))?;
     w.write(batch).map_err(pq_err(path))?;
     w.into_inner().map_err(pq_err(path))
 }
@@ -240,7 +250,7 @@ impl ParquetSink {
         let tmp = partial_path(path);
         let metadata = sorted_metadata(&schema);
         let file = File::create(&tmp).map_err(io_err(&tmp))?;
-        match ArrowWriter::try_new(file, schema, Some(writer_properties(&metadata))) {
+        match ArrowWriter::try_new(file, schema, Some(writer_properties(&metadata, final_compression()))) {
             Ok(writer) => Ok(Self { path: path.to_path_buf(), tmp, writer: Some(writer) }),
             Err(e) => {
                 let _ = fs::remove_file(&tmp);

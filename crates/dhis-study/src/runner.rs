@@ -480,7 +480,7 @@ fn checksum_path(part: &Path) -> PathBuf {
 /// Writes a part atomically, then its checksum: a part without one (a writer killed between
 /// the two) counts as damaged and is recomputed.
 fn write_part(path: &Path, batch: &arrow::record_batch::RecordBatch) -> Result<(), FileError> {
-    let bytes = io::parquet_bytes(path, batch)?;
+    let bytes = io::part_bytes(path, batch)?;
     io::write_atomic(path, &bytes)?;
     io::write_atomic(&checksum_path(path), crate::bytes_hash(&bytes).as_bytes())
 }

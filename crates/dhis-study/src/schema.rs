@@ -989,7 +989,8 @@ pub fn markdown() -> String {
          `hydraulics.dhis_valves`, `parallel` or `series`) is a category column beside them, so \
          results say which layout ran.\n\
          - **Storage.** zstd; assembled files hold row groups of up to 1,048,576 rows. Bytes do not \
-         depend on the thread count or the number of shards.\n\n\
+         depend on the thread count or the number of shards. The part files of a run in progress \
+         (`parts/`, removed when it completes) are LZ4.\n\n\
          ## Metadata\n\n\
          Every final file carries these keys both in its Arrow schema metadata (what \
          `pyarrow.parquet.read_schema(f).metadata` and `pl.read_parquet_schema` report) and in the \
