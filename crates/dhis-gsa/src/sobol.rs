@@ -87,27 +87,30 @@ pub fn sobol_analyze(
     if std == 0.0 {
         return Err(GsaError::ConstantOutput);
     }
-    let split = Split::new(y, d, second_order, |v| (v - mean) / std);
-
     let pairs: Vec<(usize, usize)> =
         if second_order { (0..d).flat_map(|j| (j + 1..d).map(move |k| (j, k))).collect() } else { Vec::new() };
+    let terms = Terms::new(y, d, second_order, &pairs, |v| (v - mean) / std);
+    let mut sums = vec![0.0; terms.width];
     let mut point = Estimates::new(d, pairs.len());
-    split.estimate(&pairs, &mut point);
+    terms.sums(0..n, &mut sums);
+    terms.estimate(&sums, &pairs, &mut point);
 
+    // Each resample draws n base samples with replacement and sums their rows of terms (one
+    // contiguous row per draw, where gathering each output column and estimating from the
+    // gathered columns took a dozen passes).
     let reps = bootstrap.resamples;
     let mut s1_reps = vec![0.0; d * reps];
     let mut st_reps = vec![0.0; d * reps];
     let mut s2_reps = vec![0.0; pairs.len() * reps];
     let mut rng = Xoshiro256StarStar::seed_from_u64(bootstrap.seed);
     let mut picks = vec![0usize; n];
-    let mut resampled = split.clone();
     let mut rep = Estimates::new(d, pairs.len());
     for r in 0..reps {
         for p in &mut picks {
             *p = rng.index(n);
         }
-        resampled.gather(&split, &picks);
-        resampled.estimate(&pairs, &mut rep);
+        terms.sums(picks.iter().copied(), &mut sums);
+        terms.estimate(&sums, &pairs, &mut rep);
         for j in 0..d {
             s1_reps[j * reps + r] = rep.s1[j];
             st_reps[j * reps + r] = rep.st[j];
@@ -148,48 +151,64 @@ impl Estimates {
     }
 }
 
-/// Outputs split by role: `ab[j * n + i]` is f(AB_j) of base sample `i`, likewise `ba`.
-#[derive(Clone)]
-struct Split {
-    n: usize,
-    a: Vec<f64>,
-    b: Vec<f64>,
-    ab: Vec<f64>,
-    ba: Vec<f64>,
+/// Per base sample i, the terms whose means over a (re)sample make every estimate, one row of
+/// `width` values: a + b and a² + b² (for the mean and variance of f(A), f(B)), then per factor
+/// b (x_j − a) and (a − x_j)² with x_j = f(AB_j), then per pair f(BA_j) f(AB_k) − a b.
+struct Terms {
+    d: usize,
+    width: usize,
+    rows: Vec<f64>,
 }
 
-impl Split {
-    fn new(y: &[f64], d: usize, second_order: bool, f: impl Fn(f64) -> f64) -> Self {
+impl Terms {
+    fn new(y: &[f64], d: usize, second_order: bool, pairs: &[(usize, usize)], f: impl Fn(f64) -> f64) -> Self {
         let block = rows_per_base(d, second_order);
-        let n = y.len() / block;
-        let col = |offset: usize| (0..n).map(|i| f(y[i * block + offset])).collect::<Vec<f64>>();
-        let ab = (0..d).flat_map(|j| col(1 + j)).collect();
-        let ba = if second_order { (0..d).flat_map(|j| col(1 + d + j)).collect() } else { Vec::new() };
-        Self { n, a: col(0), b: col(block - 1), ab, ba }
+        let width = 2 + 2 * d + pairs.len();
+        let mut rows = Vec::with_capacity(y.len() / block * width);
+        for out in y.chunks_exact(block) {
+            let (a, b) = (f(out[0]), f(out[block - 1]));
+            rows.push(a + b);
+            rows.push(a * a + b * b);
+            for j in 0..d {
+                let x = f(out[1 + j]);
+                rows.push(b * (x - a));
+                rows.push((a - x) * (a - x));
+            }
+            for &(j, k) in pairs {
+                rows.push(f(out[1 + d + j]) * f(out[1 + k]) - a * b);
+            }
+        }
+        Self { d, width, rows }
     }
 
-    /// Fills `self` (same shape as `src`) with the base samples `picks` of `src`.
-    fn gather(&mut self, src: &Split, picks: &[usize]) {
-        let n = src.n;
-        let take = |dst: &mut [f64], from: &[f64]| {
-            for (dst_col, src_col) in dst.chunks_exact_mut(n).zip(from.chunks_exact(n)) {
-                for (o, &p) in dst_col.iter_mut().zip(picks) {
-                    *o = src_col[p];
+    /// Sums the rows of `samples` into `out`: two interleaved partial sums (the draws alternate
+    /// between them), added at the end, so that the additions are not one dependent chain.
+    fn sums(&self, mut samples: impl Iterator<Item = usize>, out: &mut [f64]) {
+        let w = self.width;
+        let mut acc = vec![0.0; 2 * w];
+        let (even, odd) = acc.split_at_mut(w);
+        while let Some(i) = samples.next() {
+            for (o, &t) in even.iter_mut().zip(&self.rows[i * w..(i + 1) * w]) {
+                *o += t;
+            }
+            if let Some(i) = samples.next() {
+                for (o, &t) in odd.iter_mut().zip(&self.rows[i * w..(i + 1) * w]) {
+                    *o += t;
                 }
             }
-        };
-        take(&mut self.a, &src.a);
-        take(&mut self.b, &src.b);
-        take(&mut self.ab, &src.ab);
-        take(&mut self.ba, &src.ba);
+        }
+        for ((o, e), d) in out.iter_mut().zip(even.iter()).zip(odd.iter()) {
+            *o = e + d;
+        }
     }
 
-    fn estimate(&self, pairs: &[(usize, usize)], out: &mut Estimates) {
-        let n = self.n as f64;
-        let (a, b) = (&self.a[..], &self.b[..]);
-        let mean = (sum_lanes([a], |[v]| v) + sum_lanes([b], |[v]| v)) / (2.0 * n);
-        let dev2 = |[v]: [f64; 1]| (v - mean) * (v - mean);
-        let var = (sum_lanes([a], dev2) + sum_lanes([b], dev2)) / (2.0 * n);
+    /// The estimates from the sums of `n = rows summed` rows. The variance is the mean square
+    /// less the squared mean: the outputs are standardised over the whole sample, so the mean
+    /// of a resample is near 0 and the mean square near 1, and nothing cancels.
+    fn estimate(&self, sums: &[f64], pairs: &[(usize, usize)], out: &mut Estimates) {
+        let n = (self.rows.len() / self.width) as f64;
+        let mean = sums[0] / (2.0 * n);
+        let var = sums[1] / (2.0 * n) - mean * mean;
         // SALib returns 0 where the variance is at most machine epsilon.
         if var <= f64::EPSILON {
             out.s1.fill(0.0);
@@ -197,43 +216,14 @@ impl Split {
             out.s2.fill(0.0);
             return;
         }
-        for (j, abj) in self.ab.chunks_exact(self.n).enumerate() {
-            let first = sum_lanes([a, b, abj], |[a, b, x]| b * (x - a));
-            let total = sum_lanes([a, abj], |[a, x]| (a - x) * (a - x));
-            out.s1[j] = first / n / var;
-            out.st[j] = 0.5 * (total / n) / var;
+        for j in 0..self.d {
+            out.s1[j] = sums[2 + 2 * j] / n / var;
+            out.st[j] = 0.5 * (sums[3 + 2 * j] / n) / var;
         }
         for (p, &(j, k)) in pairs.iter().enumerate() {
-            let baj = &self.ba[j * self.n..(j + 1) * self.n];
-            let abk = &self.ab[k * self.n..(k + 1) * self.n];
-            let sum = sum_lanes([baj, abk, a, b], |[x, w, a, b]| x * w - a * b);
-            out.s2[p] = sum / n / var - out.s1[j] - out.s1[k];
+            out.s2[p] = sums[2 + 2 * self.d + p] / n / var - out.s1[j] - out.s1[k];
         }
     }
-}
-
-/// Σ_i f(column values at i) over equally long columns, in eight interleaved partial sums
-/// added pairwise at the end. The sums of one resample were single chains of dependent
-/// additions (latency-bound: the bootstrap of a 24,576-run handling study spent ≈ 0.3 s of CPU
-/// there); independent lanes vectorise. The order is fixed, so the result does not depend on
-/// the machine, and like numpy's pairwise summation it differs from a left-to-right sum by
-/// rounding only.
-#[inline]
-fn sum_lanes<const K: usize>(cols: [&[f64]; K], f: impl Fn([f64; K]) -> f64) -> f64 {
-    const L: usize = 8;
-    let n = cols.iter().map(|c| c.len()).min().unwrap_or(0);
-    let cols = cols.map(|c| &c[..n]);
-    let mut acc = [0.0; L];
-    let whole = n - n % L;
-    for start in (0..whole).step_by(L) {
-        for l in 0..L {
-            acc[l] += f(cols.map(|c| c[start + l]));
-        }
-    }
-    for (l, i) in (whole..n).enumerate() {
-        acc[l] += f(cols.map(|c| c[i]));
-    }
-    ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]))
 }
 
 #[cfg(test)]
@@ -290,6 +280,60 @@ mod tests {
         let other_seed = sobol_analyze(&y, 3, true, &BootstrapSettings { seed: 12, ..settings }).unwrap();
         assert_eq!(other_seed.s1[0].value, a.s1[0].value);
         assert_ne!(other_seed.s1[0].conf, a.s1[0].conf);
+    }
+
+    /// Guards the bootstrap over precomputed per-sample terms (and the one-pass variance): it
+    /// must give the intervals of resampling the way SALib does, by gathering the drawn base
+    /// samples' outputs and estimating from them with two-pass variances, written out here with
+    /// plain left-to-right sums (a second method; they differ by rounding only).
+    #[test]
+    fn bootstrap_over_terms_matches_gathered_resamples() {
+        let (d, n, reps) = (3, 128, 300);
+        let design = saltelli(n, d, true).unwrap();
+        let y: Vec<f64> = design.points.iter_rows().map(|x| x[0] * x[1] + (2.0 * x[2]).sin() + x[1]).collect();
+        let settings = BootstrapSettings { resamples: reps, level: 0.9, seed: 5 };
+        let got = sobol_analyze(&y, d, true, &settings).unwrap();
+
+        let block = rows_per_base(d, true);
+        let mean = y.iter().sum::<f64>() / y.len() as f64;
+        let std = (y.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / y.len() as f64).sqrt();
+        let f = |i: usize, k: usize| (y[i * block + k] - mean) / std;
+        let mut rng = Xoshiro256StarStar::seed_from_u64(5);
+        let (mut s1, mut st, mut s2) = (vec![vec![]; d], vec![vec![]; d], vec![vec![]; d * d]);
+        for _ in 0..reps {
+            let picks: Vec<usize> = (0..n).map(|_| rng.index(n)).collect();
+            let col = |k: usize| picks.iter().map(|&i| f(i, k)).collect::<Vec<f64>>();
+            let (a, b) = (col(0), col(block - 1));
+            let m = (a.iter().sum::<f64>() + b.iter().sum::<f64>()) / (2 * n) as f64;
+            let var = (a.iter().chain(&b).map(|v| (v - m).powi(2)).sum::<f64>()) / (2 * n) as f64;
+            let mean_of = |v: Vec<f64>| v.iter().sum::<f64>() / n as f64;
+            for j in 0..d {
+                let abj = col(1 + j);
+                s1[j].push(mean_of((0..n).map(|i| b[i] * (abj[i] - a[i])).collect()) / var);
+                st[j].push(0.5 * mean_of((0..n).map(|i| (a[i] - abj[i]).powi(2)).collect()) / var);
+            }
+            for j in 0..d {
+                for k in j + 1..d {
+                    let (baj, abk) = (col(1 + d + j), col(1 + k));
+                    let v = mean_of((0..n).map(|i| baj[i] * abk[i] - a[i] * b[i]).collect()) / var;
+                    s2[j * d + k].push(v - s1[j].last().unwrap() - s1[k].last().unwrap());
+                }
+            }
+        }
+        let z = settings.z().unwrap();
+        let check = |got: &IndexEstimate, samples: &mut Vec<f64>, what: &str| {
+            let want = IndexEstimate::from_bootstrap(got.value, samples, z, 0.9);
+            for (g, w) in [(got.conf, want.conf), (got.low, want.low), (got.high, want.high)] {
+                assert!((g - w).abs() < 1e-12, "{what}: {g} vs {w}");
+            }
+        };
+        for j in 0..d {
+            check(&got.s1[j], &mut s1[j], "S1");
+            check(&got.st[j], &mut st[j], "ST");
+        }
+        for p in &got.s2 {
+            check(&p.estimate, &mut s2[p.j * d + p.k], "S2");
+        }
     }
 
     #[test]
