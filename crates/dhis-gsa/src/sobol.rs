@@ -183,7 +183,39 @@ impl Terms {
 
     /// Sums the rows of `samples` into `out`: two interleaved partial sums (the draws alternate
     /// between them), added at the end, so that the additions are not one dependent chain.
-    fn sums(&self, mut samples: impl Iterator<Item = usize>, out: &mut [f64]) {
+    /// The common widths (up to five factors with first order, up to four with second) have a
+    /// fixed-size copy whose sums stay in registers; the arithmetic is the same.
+    fn sums(&self, samples: impl Iterator<Item = usize>, out: &mut [f64]) {
+        macro_rules! fixed {
+            ($($w:literal)*) => {
+                match self.width {
+                    $($w => self.sums_fixed::<$w>(samples, out),)*
+                    _ => self.sums_any(samples, out),
+                }
+            };
+        }
+        fixed!(4 6 8 10 11 12 16)
+    }
+
+    fn sums_fixed<const W: usize>(&self, mut samples: impl Iterator<Item = usize>, out: &mut [f64]) {
+        let (rows, _) = self.rows.as_chunks::<W>();
+        let (mut even, mut odd) = ([0.0; W], [0.0; W]);
+        while let Some(i) = samples.next() {
+            for (o, &t) in even.iter_mut().zip(&rows[i]) {
+                *o += t;
+            }
+            if let Some(i) = samples.next() {
+                for (o, &t) in odd.iter_mut().zip(&rows[i]) {
+                    *o += t;
+                }
+            }
+        }
+        for ((o, e), d) in out.iter_mut().zip(even).zip(odd) {
+            *o = e + d;
+        }
+    }
+
+    fn sums_any(&self, mut samples: impl Iterator<Item = usize>, out: &mut [f64]) {
         let w = self.width;
         let mut acc = vec![0.0; 2 * w];
         let (even, odd) = acc.split_at_mut(w);
@@ -288,13 +320,21 @@ mod tests {
     /// plain left-to-right sums (a second method; they differ by rounding only).
     #[test]
     fn bootstrap_over_terms_matches_gathered_resamples() {
-        let (d, n, reps) = (3, 128, 300);
-        let design = saltelli(n, d, true).unwrap();
-        let y: Vec<f64> = design.points.iter_rows().map(|x| x[0] * x[1] + (2.0 * x[2]).sin() + x[1]).collect();
-        let settings = BootstrapSettings { resamples: reps, level: 0.9, seed: 5 };
-        let got = sobol_analyze(&y, d, true, &settings).unwrap();
+        // Row widths 11 and 10 take the fixed-size sums, 7 the general one.
+        for (d, second_order) in [(3, true), (4, false), (2, true)] {
+            check_bootstrap_against_gathered(d, second_order);
+        }
+    }
 
-        let block = rows_per_base(d, true);
+    fn check_bootstrap_against_gathered(d: usize, second_order: bool) {
+        let (n, reps) = (128, 300);
+        let design = saltelli(n, d, second_order).unwrap();
+        let y: Vec<f64> =
+            design.points.iter_rows().map(|x| x[0] * x[1] + (2.0 * x[d - 1]).sin() + x[d - 1] * x[0]).collect();
+        let settings = BootstrapSettings { resamples: reps, level: 0.9, seed: 5 };
+        let got = sobol_analyze(&y, d, second_order, &settings).unwrap();
+
+        let block = rows_per_base(d, second_order);
         let mean = y.iter().sum::<f64>() / y.len() as f64;
         let std = (y.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / y.len() as f64).sqrt();
         let f = |i: usize, k: usize| (y[i * block + k] - mean) / std;
@@ -313,7 +353,7 @@ mod tests {
                 st[j].push(0.5 * mean_of((0..n).map(|i| (a[i] - abj[i]).powi(2)).collect()) / var);
             }
             for j in 0..d {
-                for k in j + 1..d {
+                for k in (j + 1..d).filter(|_| second_order) {
                     let (baj, abk) = (col(1 + d + j), col(1 + k));
                     let v = mean_of((0..n).map(|i| baj[i] * abk[i] - a[i] * b[i]).collect()) / var;
                     s2[j * d + k].push(v - s1[j].last().unwrap() - s1[k].last().unwrap());
