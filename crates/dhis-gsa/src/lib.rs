@@ -26,6 +26,7 @@
 //!   second-order S2 (Saltelli 2002) with bootstrap intervals; replicates the point estimates of
 //!   `SALib.analyze.sobol.analyze`, including its standardisation of the output.
 //!   With `d` = the number of groups it gives grouped indices, as SALib does with `groups`.
+//!   [`sobol_analyze_many`] does several outputs of one design, drawing the resamples once.
 //! * [`morris_analyze`]: μ and σ of the elementary effects (Morris 1991) and μ* (Campolongo,
 //!   Cariboni & Saltelli 2007), replicating `SALib.analyze.morris.analyze`.
 //! * From given data (any sample, e.g. [`lhs`]): [`rbd_fast_analyze`], RBD-FAST first-order
@@ -101,4 +102,4 @@ pub use saltelli::{
     saltelli_skip,
 };
 pub use sequence::{SOBOL_MAX_DIMS, SobolSequence};
-pub use sobol::{PairIndex, SobolIndices, sobol_analyze};
+pub use sobol::{PairIndex, SobolIndices, sobol_analyze, sobol_analyze_many};

@@ -65,77 +65,147 @@ pub fn sobol_analyze(
     second_order: bool,
     bootstrap: &BootstrapSettings,
 ) -> Result<SobolIndices, GsaError> {
-    if d == 0 {
-        return Err(invalid("d", d, "at least 1"));
-    }
-    let block = rows_per_base(d, second_order);
-    if !y.len().is_multiple_of(block) {
-        return Err(GsaError::NotAMultiple { what: "y", len: y.len(), block });
-    }
-    let n = y.len() / block;
-    if n < 2 {
-        return Err(GsaError::TooFewSamples { what: "base samples", available: n, required: 2 });
-    }
-    if let Some(index) = y.iter().position(|v| !v.is_finite()) {
-        return Err(GsaError::NonFinite { what: "y", index });
-    }
-    let z = bootstrap.z()?;
+    let mut one = Prepared::new(y, d, second_order, bootstrap)?;
+    resample(&mut [&mut one], bootstrap);
+    Ok(one.finish())
+}
 
-    let len = y.len() as f64;
-    let mean = y.iter().sum::<f64>() / len;
-    let std = (y.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / len).sqrt();
-    if std == 0.0 {
-        return Err(GsaError::ConstantOutput);
+/// [`sobol_analyze`] of several outputs of one design at once, each result exactly what
+/// `sobol_analyze` gives for that output alone. Outputs with the same number of base samples
+/// draw the same resamples (the seed is the same), so those draws are made once for all of
+/// them: the random draws were a third of the bootstrap's time per output.
+pub fn sobol_analyze_many(
+    ys: &[&[f64]],
+    d: usize,
+    second_order: bool,
+    bootstrap: &BootstrapSettings,
+) -> Vec<Result<SobolIndices, GsaError>> {
+    let mut prepared: Vec<Result<Prepared, GsaError>> =
+        ys.iter().map(|y| Prepared::new(y, d, second_order, bootstrap)).collect();
+    let mut sizes: Vec<usize> = prepared.iter().flatten().map(|p| p.n).collect();
+    sizes.sort_unstable();
+    sizes.dedup();
+    for n in sizes {
+        let mut same: Vec<&mut Prepared> = prepared.iter_mut().flatten().filter(|p| p.n == n).collect();
+        resample(&mut same, bootstrap);
     }
-    let pairs: Vec<(usize, usize)> =
-        if second_order { (0..d).flat_map(|j| (j + 1..d).map(move |k| (j, k))).collect() } else { Vec::new() };
-    let terms = Terms::new(y, d, second_order, &pairs, |v| (v - mean) / std);
-    let mut sums = vec![0.0; terms.width];
-    let mut point = Estimates::new(d, pairs.len());
-    terms.sums(0..n, &mut sums);
-    terms.estimate(&sums, &pairs, &mut point);
+    prepared.into_iter().map(|p| p.map(Prepared::finish)).collect()
+}
 
-    // Each resample draws n base samples with replacement and sums their rows of terms (one
-    // contiguous row per draw, where gathering each output column and estimating from the
-    // gathered columns took a dozen passes).
+/// One output made ready for the bootstrap: its terms, point estimates and the replicates.
+struct Prepared {
+    n: usize,
+    d: usize,
+    pairs: Vec<(usize, usize)>,
+    terms: Terms,
+    point: Estimates,
+    z: f64,
+    level: f64,
+    /// Replicates per index, `resamples` each: S1 by factor, ST by factor, S2 by pair.
+    s1_reps: Vec<f64>,
+    st_reps: Vec<f64>,
+    s2_reps: Vec<f64>,
+}
+
+impl Prepared {
+    fn new(y: &[f64], d: usize, second_order: bool, bootstrap: &BootstrapSettings) -> Result<Self, GsaError> {
+        if d == 0 {
+            return Err(invalid("d", d, "at least 1"));
+        }
+        let block = rows_per_base(d, second_order);
+        if !y.len().is_multiple_of(block) {
+            return Err(GsaError::NotAMultiple { what: "y", len: y.len(), block });
+        }
+        let n = y.len() / block;
+        if n < 2 {
+            return Err(GsaError::TooFewSamples { what: "base samples", available: n, required: 2 });
+        }
+        if let Some(index) = y.iter().position(|v| !v.is_finite()) {
+            return Err(GsaError::NonFinite { what: "y", index });
+        }
+        let z = bootstrap.z()?;
+
+        let len = y.len() as f64;
+        let mean = y.iter().sum::<f64>() / len;
+        let std = (y.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / len).sqrt();
+        if std == 0.0 {
+            return Err(GsaError::ConstantOutput);
+        }
+        let pairs: Vec<(usize, usize)> =
+            if second_order { (0..d).flat_map(|j| (j + 1..d).map(move |k| (j, k))).collect() } else { Vec::new() };
+        let terms = Terms::new(y, d, second_order, &pairs, |v| (v - mean) / std);
+        let mut sums = vec![0.0; terms.width];
+        let mut point = Estimates::new(d, pairs.len());
+        terms.sums(0..n, &mut sums);
+        terms.estimate(&sums, &pairs, &mut point);
+        let reps = bootstrap.resamples;
+        Ok(Self {
+            n,
+            d,
+            s2_reps: vec![0.0; pairs.len() * reps],
+            pairs,
+            terms,
+            point,
+            z,
+            level: bootstrap.level,
+            s1_reps: vec![0.0; d * reps],
+            st_reps: vec![0.0; d * reps],
+        })
+    }
+
+    fn finish(mut self) -> SobolIndices {
+        let reps = self.s1_reps.len() / self.d;
+        let (z, level) = (self.z, self.level);
+        let summarise = |values: &[f64], reps_all: &mut [f64]| -> Vec<IndexEstimate> {
+            values
+                .iter()
+                .zip(reps_all.chunks_exact_mut(reps.max(1)))
+                .map(|(&v, samples)| IndexEstimate::from_bootstrap(v, samples, z, level))
+                .collect()
+        };
+        let s1 = summarise(&self.point.s1, &mut self.s1_reps);
+        let st = summarise(&self.point.st, &mut self.st_reps);
+        let s2 = summarise(&self.point.s2, &mut self.s2_reps)
+            .into_iter()
+            .zip(&self.pairs)
+            .map(|(estimate, &(j, k))| PairIndex { j, k, estimate })
+            .collect();
+        SobolIndices { n_base: self.n, s1, st, s2 }
+    }
+}
+
+/// The bootstrap of outputs that all have `n` base samples: each resample draws n base samples
+/// with replacement, once for all of them, and each output sums its rows of terms for the draws
+/// (one contiguous row per draw, where gathering each output column and estimating from the
+/// gathered columns took a dozen passes).
+fn resample(outputs: &mut [&mut Prepared], bootstrap: &BootstrapSettings) {
+    let Some(n) = outputs.first().map(|p| p.n) else { return };
     let reps = bootstrap.resamples;
-    let mut s1_reps = vec![0.0; d * reps];
-    let mut st_reps = vec![0.0; d * reps];
-    let mut s2_reps = vec![0.0; pairs.len() * reps];
     let mut rng = Xoshiro256StarStar::seed_from_u64(bootstrap.seed);
     let mut picks = vec![0usize; n];
-    let mut rep = Estimates::new(d, pairs.len());
+    let mut sums = Vec::new();
+    let mut rep = Estimates::new(0, 0);
     for r in 0..reps {
         for p in &mut picks {
             *p = rng.index(n);
         }
-        terms.sums(picks.iter().copied(), &mut sums);
-        terms.estimate(&sums, &pairs, &mut rep);
-        for j in 0..d {
-            s1_reps[j * reps + r] = rep.s1[j];
-            st_reps[j * reps + r] = rep.st[j];
-        }
-        for (p, &v) in rep.s2.iter().enumerate() {
-            s2_reps[p * reps + r] = v;
+        for out in outputs.iter_mut() {
+            let (d, pairs) = (out.d, out.pairs.len());
+            sums.resize(out.terms.width, 0.0);
+            if rep.s1.len() != d || rep.s2.len() != pairs {
+                rep = Estimates::new(d, pairs);
+            }
+            out.terms.sums(picks.iter().copied(), &mut sums);
+            out.terms.estimate(&sums, &out.pairs, &mut rep);
+            for j in 0..d {
+                out.s1_reps[j * reps + r] = rep.s1[j];
+                out.st_reps[j * reps + r] = rep.st[j];
+            }
+            for (p, &v) in rep.s2.iter().enumerate() {
+                out.s2_reps[p * reps + r] = v;
+            }
         }
     }
-
-    let level = bootstrap.level;
-    let summarise = |values: &[f64], reps_all: &mut [f64]| -> Vec<IndexEstimate> {
-        values
-            .iter()
-            .zip(reps_all.chunks_exact_mut(reps))
-            .map(|(&v, samples)| IndexEstimate::from_bootstrap(v, samples, z, level))
-            .collect()
-    };
-    let s1 = summarise(&point.s1, &mut s1_reps);
-    let st = summarise(&point.st, &mut st_reps);
-    let s2 = summarise(&point.s2, &mut s2_reps)
-        .into_iter()
-        .zip(&pairs)
-        .map(|(estimate, &(j, k))| PairIndex { j, k, estimate })
-        .collect();
-    Ok(SobolIndices { n_base: n, s1, st, s2 })
 }
 
 /// Estimates of one (re)sample.
@@ -374,6 +444,28 @@ mod tests {
         for p in &got.s2 {
             check(&p.estimate, &mut s2[p.j * d + p.k], "S2");
         }
+    }
+
+    /// Guards the shared draws of `sobol_analyze_many`: every output's result is exactly (bit
+    /// for bit) that of `sobol_analyze` alone, for outputs of the same and of different sizes
+    /// (a block dropped) and beside an output that fails.
+    #[test]
+    fn many_outputs_equal_one_at_a_time() {
+        let (d, block) = (3, rows_per_base(3, true));
+        let design = saltelli(64, d, true).unwrap();
+        let f = |x: &[f64]| x[0] * x[1] + (3.0 * x[2]).sin();
+        let a: Vec<f64> = design.points.iter_rows().map(f).collect();
+        let b: Vec<f64> = design.points.iter_rows().map(|x| f(x) + x[1] * x[1] * x[2]).collect();
+        let shorter: Vec<f64> = b[block..].to_vec();
+        let constant = vec![2.0; a.len()];
+        let settings = BootstrapSettings { resamples: 50, level: 0.95, seed: 3 };
+        let ys: [&[f64]; 4] = [&a, &shorter, &constant, &b];
+        let many = sobol_analyze_many(&ys, d, true, &settings);
+        for (y, got) in ys.iter().zip(&many) {
+            assert_eq!(got, &sobol_analyze(y, d, true, &settings));
+        }
+        assert_eq!(many[2], Err(GsaError::ConstantOutput));
+        assert_eq!(many[1].as_ref().unwrap().n_base, 63);
     }
 
     #[test]

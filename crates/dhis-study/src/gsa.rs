@@ -8,7 +8,7 @@ use std::path::Path;
 
 use dhis_gsa::{
     BootstrapSettings, FailurePolicy, GsaError, Matrix, MorrisIndices, MorrisRetained, SobolIndices, SobolRetained,
-    morris_analyze, morris_retain, rows_per_base, sobol_analyze, sobol_retain,
+    morris_analyze, morris_retain, rows_per_base, sobol_analyze_many, sobol_retain,
 };
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -307,34 +307,71 @@ pub fn summarize(spec: &GsaSpec, f: &Frame) -> Result<(Vec<SensitivityRow>, Stri
             }
             _ => None,
         };
-        // The estimates of every metric at once (the bootstrap is most of the serial time of a
-        // study): the metrics are independent and each resamples from the same seed, so the
-        // numbers do not depend on the thread count; the rows are then built in metric order.
-        let estimates: Vec<Option<Estimate>> = data
+        // Each metric's retained rows: failed runs dropped or refused, per the policy.
+        let inputs: Vec<Option<(Vec<f64>, Vec<bool>)>> = data
             .metrics
-            .par_iter()
+            .iter()
             .map(|(_, values)| {
                 if values.iter().all(Option::is_none) {
                     return None;
                 }
                 let failed: Vec<bool> =
                     data.status.iter().zip(values).map(|(s, v)| *s == Status::Failed || v.is_none()).collect();
-                let y: Vec<f64> = values.iter().map(|v| v.unwrap_or(f64::NAN)).collect();
-                match (spec.method, x.as_ref()) {
-                    (Method::Sobol, _) => {
-                        Some(Estimate::Sobol(sobol_retain(&y, &failed, d, spec.second_order, policy).map(|kept| {
-                            let ix = sobol_analyze(&kept.y, d, spec.second_order, &boot);
-                            (kept, ix)
-                        })))
-                    }
-                    (_, Some(x)) => Some(Estimate::Morris(morris_retain(x, &y, &failed, policy).map(|kept| {
-                        let ix = morris_analyze(&kept.x, &kept.y, spec.levels, &boot);
-                        (kept, ix)
-                    }))),
-                    (_, None) => None,
-                }
+                Some((values.iter().map(|v| v.unwrap_or(f64::NAN)).collect(), failed))
             })
             .collect();
+        // The estimates of every metric at once (the bootstrap is most of the serial time of a
+        // study). Each metric resamples from the same seed, so its numbers are its own whatever
+        // the thread count or batching; the rows are then built in metric order.
+        let estimates: Vec<Option<Estimate>> = match (spec.method, x.as_ref()) {
+            (Method::Sobol, _) => {
+                let kept: Vec<Option<Result<SobolRetained, GsaError>>> = inputs
+                    .iter()
+                    .map(|i| i.as_ref().map(|(y, failed)| sobol_retain(y, failed, d, spec.second_order, policy)))
+                    .collect();
+                // One batch of metrics per thread: a batch draws its resamples once for all
+                // its metrics (sobol_analyze_many).
+                let ready: Vec<usize> = (0..kept.len()).filter(|&i| matches!(kept[i], Some(Ok(_)))).collect();
+                let batch = ready.len().div_ceil(rayon::current_num_threads().max(1)).max(1);
+                let mut indices: Vec<Option<Result<SobolIndices, GsaError>>> = kept.iter().map(|_| None).collect();
+                let batches: Vec<Vec<Result<SobolIndices, GsaError>>> = ready
+                    .par_chunks(batch)
+                    .map(|metrics| {
+                        let ys: Vec<&[f64]> = metrics
+                            .iter()
+                            .filter_map(|&i| match &kept[i] {
+                                Some(Ok(k)) => Some(&k.y[..]),
+                                _ => None,
+                            })
+                            .collect();
+                        sobol_analyze_many(&ys, d, spec.second_order, &boot)
+                    })
+                    .collect();
+                for (&i, ix) in ready.iter().zip(batches.into_iter().flatten()) {
+                    indices[i] = Some(ix);
+                }
+                kept.into_iter()
+                    .zip(indices)
+                    .map(|(kept, ix)| match (kept, ix) {
+                        (Some(Ok(kept)), Some(ix)) => Some(Estimate::Sobol(Ok((kept, ix)))),
+                        (Some(Err(e)), _) => Some(Estimate::Sobol(Err(e))),
+                        _ => None,
+                    })
+                    .collect()
+            }
+            (_, Some(x)) => inputs
+                .par_iter()
+                .map(|i| {
+                    i.as_ref().map(|(y, failed)| {
+                        Estimate::Morris(morris_retain(x, y, failed, policy).map(|kept| {
+                            let ix = morris_analyze(&kept.x, &kept.y, spec.levels, &boot);
+                            (kept, ix)
+                        }))
+                    })
+                })
+                .collect(),
+            (_, None) => inputs.iter().map(|_| None).collect(),
+        };
         for ((metric, _), estimate) in data.metrics.iter().zip(estimates) {
             let metric = *metric;
             let Some(estimate) = estimate else { continue };
