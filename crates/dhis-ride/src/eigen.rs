@@ -601,20 +601,16 @@ fn reflect2(h: &mut Square, v: &mut Square, k: usize, n: usize, nn: usize, c: [f
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::synthetic::SplitMix64;
     use dhis_model::{Model, Suspension};
     use faer::{Mat, c64};
 
-    /// A deterministic uniform generator on [−1, 1) (SplitMix64), so no test dependency.
-    struct Rng(u64);
+    /// A deterministic uniform generator on [−1, 1): the synthetic road's SplitMix64.
+    struct Rng(SplitMix64);
 
     impl Rng {
         fn next(&mut self) -> f64 {
-            self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut z = self.0;
-            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            z ^= z >> 31;
-            (z >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+            2.0 * self.0.next_f64() - 1.0
         }
     }
 
@@ -716,7 +712,7 @@ mod tests {
 
     #[test]
     fn random_matrices_match_faer() {
-        let mut rng = Rng(7);
+        let mut rng = Rng(SplitMix64(7));
         for n in 1..=MAX_N {
             for _ in 0..20 {
                 let a = Mat::from_fn(n, n, |_, _| rng.next());
@@ -729,7 +725,7 @@ mod tests {
     fn badly_scaled_matrices_match_faer() {
         // D A D⁻¹ with D over twelve decades (as the ride model mixes metres, m/s and Pa), and
         // a matrix with entries over as many decades: the balancing must undo the first.
-        let mut rng = Rng(11);
+        let mut rng = Rng(SplitMix64(11));
         for n in [3, 8, 9, 16, 18] {
             let d: Vec<f64> = (0..n).map(|i| 10f64.powf(12.0 * i as f64 / (n - 1) as f64 - 6.0)).collect();
             let base = Mat::from_fn(n, n, |_, _| rng.next());
@@ -841,7 +837,7 @@ mod tests {
         let b = from_rows(&[&[1.0, 2.0], &[f64::INFINITY, 1.0]]);
         assert!(real_eigen(2, |i, j| b[(i, j)]).is_err());
         // A random 9 × 9 needs several sweeps: a cap of one is a typed error, not a loop.
-        let mut rng = Rng(3);
+        let mut rng = Rng(SplitMix64(3));
         let c = Mat::from_fn(9, 9, |_, _| rng.next());
         assert_eq!(real_eigen_capped(9, |i, j| c[(i, j)], 1).unwrap_err(), NoConvergence);
         assert!(real_eigen_capped(9, |i, j| c[(i, j)], 200).is_ok());

@@ -13,10 +13,11 @@ use crate::road::{RoadError, RoadProfile};
 use crate::weighting::Band;
 
 /// SplitMix64: a small, well-mixed generator, so the road is identical on every platform.
-struct SplitMix64(u64);
+pub(crate) struct SplitMix64(pub(crate) u64);
 
 impl SplitMix64 {
-    fn next_f64(&mut self) -> f64 {
+    /// Uniform on [0, 1), with 53 random bits.
+    pub(crate) fn next_f64(&mut self) -> f64 {
         self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
         let mut z = self.0;
         z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
