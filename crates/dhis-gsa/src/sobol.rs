@@ -174,27 +174,24 @@ impl Prepared {
     }
 }
 
-/// The bootstrap of outputs that all have `n` base samples: each resample draws n base samples
-/// with replacement, once for all of them, and each output sums its rows of terms for the draws
-/// (one contiguous row per draw, where gathering each output column and estimating from the
-/// gathered columns took a dozen passes).
+/// The bootstrap of outputs of one design that all have n base samples: each resample draws n
+/// base samples with replacement, once for all of them, and each output sums its rows of terms
+/// for the draws (one contiguous row per draw, where gathering each output column and
+/// estimating from the gathered columns took a dozen passes).
 fn resample(outputs: &mut [&mut Prepared], bootstrap: &BootstrapSettings) {
-    let Some(n) = outputs.first().map(|p| p.n) else { return };
+    // The outputs share the design, so one set of sums and estimates serves every output.
+    let Some(first) = outputs.first() else { return };
+    let (n, d, pairs) = (first.n, first.d, first.pairs.len());
+    let mut sums = vec![0.0; first.terms.width];
+    let mut rep = Estimates::new(d, pairs);
     let reps = bootstrap.resamples;
     let mut rng = Xoshiro256StarStar::seed_from_u64(bootstrap.seed);
     let mut picks = vec![0usize; n];
-    let mut sums = Vec::new();
-    let mut rep = Estimates::new(0, 0);
     for r in 0..reps {
         for p in &mut picks {
             *p = rng.index(n);
         }
         for out in outputs.iter_mut() {
-            let (d, pairs) = (out.d, out.pairs.len());
-            sums.resize(out.terms.width, 0.0);
-            if rep.s1.len() != d || rep.s2.len() != pairs {
-                rep = Estimates::new(d, pairs);
-            }
             out.terms.sums(picks.iter().copied(), &mut sums);
             out.terms.estimate(&sums, &out.pairs, &mut rep);
             for j in 0..d {
@@ -267,41 +264,14 @@ impl Terms {
         fixed!(4 6 8 10 11 12 16)
     }
 
-    fn sums_fixed<const W: usize>(&self, mut samples: impl Iterator<Item = usize>, out: &mut [f64]) {
+    fn sums_fixed<const W: usize>(&self, samples: impl Iterator<Item = usize>, out: &mut [f64]) {
         let (rows, _) = self.rows.as_chunks::<W>();
-        let (mut even, mut odd) = ([0.0; W], [0.0; W]);
-        while let Some(i) = samples.next() {
-            for (o, &t) in even.iter_mut().zip(&rows[i]) {
-                *o += t;
-            }
-            if let Some(i) = samples.next() {
-                for (o, &t) in odd.iter_mut().zip(&rows[i]) {
-                    *o += t;
-                }
-            }
-        }
-        for ((o, e), d) in out.iter_mut().zip(even).zip(odd) {
-            *o = e + d;
-        }
+        sum_rows(|i| &rows[i], [0.0; W], [0.0; W], samples, out);
     }
 
-    fn sums_any(&self, mut samples: impl Iterator<Item = usize>, out: &mut [f64]) {
+    fn sums_any(&self, samples: impl Iterator<Item = usize>, out: &mut [f64]) {
         let w = self.width;
-        let mut acc = vec![0.0; 2 * w];
-        let (even, odd) = acc.split_at_mut(w);
-        while let Some(i) = samples.next() {
-            for (o, &t) in even.iter_mut().zip(&self.rows[i * w..(i + 1) * w]) {
-                *o += t;
-            }
-            if let Some(i) = samples.next() {
-                for (o, &t) in odd.iter_mut().zip(&self.rows[i * w..(i + 1) * w]) {
-                    *o += t;
-                }
-            }
-        }
-        for ((o, e), d) in out.iter_mut().zip(even.iter()).zip(odd.iter()) {
-            *o = e + d;
-        }
+        sum_rows(|i| &self.rows[i * w..(i + 1) * w], vec![0.0; w], vec![0.0; w], samples, out);
     }
 
     /// The estimates from the sums of `n = rows summed` rows. The variance is the mean square
@@ -325,6 +295,31 @@ impl Terms {
         for (p, &(j, k)) in pairs.iter().enumerate() {
             out.s2[p] = sums[2 + 2 * self.d + p] / n / var - out.s1[j] - out.s1[k];
         }
+    }
+}
+
+/// Σ of `row(i)` over `samples` into `out`, the draws alternating between the partial sums
+/// `even` and `odd` (arrays for a width known at compile time, so they stay in registers).
+#[inline]
+fn sum_rows<'a, R: AsRef<[f64]> + ?Sized + 'a, A: AsMut<[f64]>>(
+    row: impl Fn(usize) -> &'a R,
+    mut even: A,
+    mut odd: A,
+    mut samples: impl Iterator<Item = usize>,
+    out: &mut [f64],
+) {
+    while let Some(i) = samples.next() {
+        for (o, &t) in even.as_mut().iter_mut().zip(row(i).as_ref()) {
+            *o += t;
+        }
+        if let Some(i) = samples.next() {
+            for (o, &t) in odd.as_mut().iter_mut().zip(row(i).as_ref()) {
+                *o += t;
+            }
+        }
+    }
+    for ((o, e), d) in out.iter_mut().zip(even.as_mut().iter()).zip(odd.as_mut().iter()) {
+        *o = e + d;
     }
 }
 
