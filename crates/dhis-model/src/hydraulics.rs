@@ -356,8 +356,8 @@ mod tests {
 
     /// Guards the hot-path form of the gas law, exp(−γ ln(1 − V/V0)): within 1e-14 of
     /// p0 (V0 / (V0 − V))^γ by `powf` from 60 % expansion to 95 % of the gas used up, and its
-    /// overpressure near the precharge state within 1e-9 relative of the first-order term
-    /// γ p0 V / V0, where the ride linearisation differentiates it.
+    /// overpressure at V ≈ 1e-8 V0 within 2.5e-8 relative of its series to second order, near
+    /// the precharge state where the ride linearisation differentiates it.
     #[test]
     fn gas_law_matches_powf() {
         let (p0, v0) = (2.5e6, 0.35e-3);

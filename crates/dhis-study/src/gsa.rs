@@ -331,23 +331,24 @@ pub fn summarize(spec: &GsaSpec, f: &Frame) -> Result<(Vec<SensitivityRow>, Stri
                     .collect();
                 // One batch of metrics per thread: a batch draws its resamples once for all
                 // its metrics (sobol_analyze_many).
-                let ready: Vec<usize> = (0..kept.len()).filter(|&i| matches!(kept[i], Some(Ok(_)))).collect();
+                let ready: Vec<(usize, &[f64])> = kept
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(i, k)| match k {
+                        Some(Ok(k)) => Some((i, &k.y[..])),
+                        _ => None,
+                    })
+                    .collect();
                 let batch = ready.len().div_ceil(rayon::current_num_threads().max(1)).max(1);
-                let mut indices: Vec<Option<Result<SobolIndices, GsaError>>> = kept.iter().map(|_| None).collect();
                 let batches: Vec<Vec<Result<SobolIndices, GsaError>>> = ready
                     .par_chunks(batch)
                     .map(|metrics| {
-                        let ys: Vec<&[f64]> = metrics
-                            .iter()
-                            .filter_map(|&i| match &kept[i] {
-                                Some(Ok(k)) => Some(&k.y[..]),
-                                _ => None,
-                            })
-                            .collect();
+                        let ys: Vec<&[f64]> = metrics.iter().map(|&(_, y)| y).collect();
                         sobol_analyze_many(&ys, d, spec.second_order, &boot)
                     })
                     .collect();
-                for (&i, ix) in ready.iter().zip(batches.into_iter().flatten()) {
+                let mut indices: Vec<Option<Result<SobolIndices, GsaError>>> = kept.iter().map(|_| None).collect();
+                for (&(i, _), ix) in ready.iter().zip(batches.into_iter().flatten()) {
                     indices[i] = Some(ix);
                 }
                 kept.into_iter()
