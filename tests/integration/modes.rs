@@ -214,6 +214,39 @@ values = [0.5, 1.5, 2.5, 3.5]
         assert_eq!(Frame::read(&out.join("runs.parquet"), None).unwrap().len(), 0);
     }
 
+    /// Guards the closing line of a modes study: it used to read "0 rows: 0 ok" because it
+    /// counted runs.parquet only, which the modes analysis does not write to.
+    #[test]
+    fn the_closing_line_counts_the_linearisations_and_the_modes_rows() {
+        let dir = scratch("modes_study_line");
+        let study = dir.join("s.toml");
+        std::fs::write(&study, P0_SWEEP).unwrap();
+        let out = dir.join("out");
+        let line = |extra: &[&str]| {
+            let mut args = vec!["run", study.to_str().unwrap(), "--out", out.to_str().unwrap()];
+            args.extend_from_slice(extra);
+            let o = dhis_env(&args, &[]);
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            String::from_utf8(o.stdout).unwrap()
+        };
+        let first = line(&[]);
+        let rows = Frame::read(&out.join("modes.parquet"), None).unwrap().len();
+        // Four p0 values × two suspensions, none failed; every row of the file counted.
+        let counts = format!("8 linearisations: 8 ok, 0 failed, {rows} modes rows");
+        assert!(rows > 8 * 8, "{rows}");
+        assert!(first.starts_with(&format!("m: {counts} in ")), "{first}");
+        let again = line(&["--resume"]);
+        assert!(again.starts_with(&format!("m: already complete ({counts}); nothing to do")), "{again}");
+        let md = std::fs::read_to_string(out.join("sensitivity.md")).unwrap();
+        assert!(md.contains("runs.parquet holds no metrics of this study, so there is no g(x) to rank."), "{md}");
+
+        // With handling as well, the runs rows come first.
+        std::fs::write(&study, P0_SWEEP.replace(r#"analyses = ["modes"]"#, r#"analyses = ["handling", "modes"]"#))
+            .unwrap();
+        let both = line(&["--overwrite"]);
+        assert!(both.starts_with(&format!("m: 8 rows: 8 ok, 0 warned, 0 failed; {counts} in ")), "{both}");
+    }
+
     #[test]
     fn the_roll_frequency_of_s_ii_rises_with_p0() {
         let dir = scratch("modes_study_p0");

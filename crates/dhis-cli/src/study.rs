@@ -138,18 +138,27 @@ pub fn analyze(c: &crate::args::AnalyzeArgs) -> Result<(), Failure> {
     Ok(())
 }
 
+/// The counts of a finished study: its runs.parquet rows and, for the modes analysis, its
+/// linearisations (one per design point and suspension) and modes.parquet rows.
+fn counts(s: &Summary) -> String {
+    let rows = s.ok + s.warning + s.failed;
+    let runs = format!("{rows} rows: {} ok, {} warned, {} failed", s.ok, s.warning, s.failed);
+    match &s.modes {
+        None => runs,
+        Some(m) => {
+            let modes =
+                format!("{} linearisations: {} ok, {} failed, {} modes rows", m.ok + m.failed, m.ok, m.failed, m.rows);
+            // A study of the modes analysis alone has no runs rows to speak of.
+            if rows == 0 { modes } else { format!("{runs}; {modes}") }
+        }
+    }
+}
+
 /// The closing line of a study: rows ok / warned / failed, chunks, wall time, where.
 fn report(name: &str, out: &Path, s: &Summary, wall: Duration) {
     let shard = s.shard;
-    let rows = s.ok + s.warning + s.failed;
     if s.already_complete {
-        println!(
-            "{name}: already complete ({rows} rows: {} ok, {} warned, {} failed); nothing to do -> {}",
-            s.ok,
-            s.warning,
-            s.failed,
-            out.display()
-        );
+        println!("{name}: already complete ({}); nothing to do -> {}", counts(s), out.display());
         return;
     }
     let what = match shard {
@@ -162,18 +171,16 @@ fn report(name: &str, out: &Path, s: &Summary, wall: Duration) {
         format!(", {} damaged part(s) recomputed", s.recomputed.len())
     };
     println!(
-        "{name}: {rows} rows: {} ok, {} warned, {} failed in {:.1} s ({what}, {} computed now{damaged}) -> {}",
-        s.ok,
-        s.warning,
-        s.failed,
+        "{name}: {} in {:.1} s ({what}, {} computed now{damaged}) -> {}",
+        counts(s),
         wall.as_secs_f64(),
         s.computed_chunks,
         out.display()
     );
 }
 
-/// The exit a finished study calls for: failed runs are an exit of their own unless the study
-/// allows them (`[sensitivity] failed = "drop"`).
+/// The exit a finished study calls for: failed runs (or failed linearisations of the modes
+/// analysis) are an exit of their own unless the study allows them (`[sensitivity] failed = "drop"`).
 fn outcome(study: &Study, s: &Summary) -> Result<(), Failure> {
     if let Some(why) = &s.summaries_refused {
         return Err(Failure::RunsFailed(anyhow!("{why}; runs.parquet is written, the sensitivity summaries are not")));
@@ -184,6 +191,14 @@ fn outcome(study: &Study, s: &Summary) -> Result<(), Failure> {
             study.name,
             s.failed,
             s.ok + s.warning + s.failed
+        )));
+    }
+    if let Some(m) = s.modes.as_ref().filter(|m| m.failed > 0 && !study.failures_allowed()) {
+        return Err(Failure::RunsFailed(anyhow!(
+            "{}: {} of {} linearisations failed (their modes.parquet rows hold the reason in `message`); exit status 3",
+            study.name,
+            m.failed,
+            m.ok + m.failed
         )));
     }
     Ok(())
@@ -284,4 +299,39 @@ pub fn status(c: &crate::args::StatusArgs) -> Result<(), Failure> {
         crate::args::StatusFormat::Text => print!("{}", s.text()),
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use dhis_study::{ModesCount, Study, Summary};
+
+    use super::{Failure, counts, outcome};
+
+    fn study(failed: &str) -> Study {
+        let text = format!(
+            "name = \"m\"\nanalyses = [\"modes\"]\n[design]\nkind = \"oat\"\n[[design.axis]]\n\
+             name = \"hydraulics.p0_mpa\"\nvalues = [1.0, 2.0]\n[sensitivity]\nfailed = \"{failed}\"\n"
+        );
+        Study::parse(Path::new("m.toml"), &text).unwrap()
+    }
+
+    /// Guards the exit of a modes study whose linearisations failed: exit 3 like failed runs,
+    /// unless the study drops failures.
+    #[test]
+    fn failed_linearisations_are_exit_3_unless_the_study_drops_failures() {
+        let s = Summary { modes: Some(ModesCount { ok: 3, failed: 1, rows: 40 }), ..Summary::default() };
+        assert_eq!(counts(&s), "4 linearisations: 3 ok, 1 failed, 40 modes rows");
+        match outcome(&study("fail"), &s) {
+            Err(Failure::RunsFailed(e)) => assert_eq!(
+                e.to_string(),
+                "m: 1 of 4 linearisations failed (their modes.parquet rows hold the reason in `message`); exit status 3"
+            ),
+            other => panic!("expected exit 3, got {}", other.is_ok()),
+        }
+        assert!(outcome(&study("drop"), &s).is_ok());
+        let fine = Summary { modes: Some(ModesCount { ok: 4, failed: 0, rows: 52 }), ..Summary::default() };
+        assert!(outcome(&study("fail"), &fine).is_ok());
+    }
 }

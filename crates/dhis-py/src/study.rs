@@ -248,6 +248,10 @@ pub fn run<'py>(
     d.set_item("ok", s.ok)?;
     d.set_item("warned", s.warning)?;
     d.set_item("failed", s.failed)?;
+    // The modes analysis: linearisations (design point × suspension) with modes / failed.
+    d.set_item("modes_ok", s.modes.as_ref().map(|m| m.ok))?;
+    d.set_item("modes_failed", s.modes.as_ref().map(|m| m.failed))?;
+    d.set_item("modes_rows", s.modes.as_ref().map(|m| m.rows))?;
     d.set_item("summaries_refused", s.summaries_refused.clone())?;
     d.set_item("already_complete", s.already_complete)?;
     Ok(d)

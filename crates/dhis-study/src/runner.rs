@@ -247,6 +247,19 @@ pub struct Summary {
     pub summaries_refused: Option<String>,
     /// The shard (K, N) computed, for a sharded run.
     pub shard: Option<(usize, usize)>,
+    /// What modes.parquet holds, when the study's analyses include `modes`.
+    pub modes: Option<ModesCount>,
+}
+
+/// The counts of modes.parquet: one linearisation per design point and suspension.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct ModesCount {
+    /// (design point, suspension) pairs with their modes.
+    pub ok: u64,
+    /// (design point, suspension) pairs whose linearisation failed: one row each, with the reason.
+    pub failed: u64,
+    /// Rows of modes.parquet (one per mode, one per failed pair).
+    pub rows: u64,
 }
 
 impl Summary {
@@ -256,6 +269,23 @@ impl Summary {
             Status::Warning => self.warning += 1,
             Status::Failed => self.failed += 1,
         }
+    }
+
+    /// Adds the pairs and rows of a modes file or batch: an analysed pair is the row of its
+    /// first mode, a failed pair its one failed row.
+    fn count_modes(&mut self, f: &Frame) -> Result<(), FileError> {
+        let m = self.modes.get_or_insert_with(ModesCount::default);
+        let index = f.int(schema::modal::MODE_INDEX)?;
+        let status = f.text(col::STATUS)?;
+        m.rows += f.len() as u64;
+        m.ok += index.iter().filter(|&&k| k == Some(1)).count() as u64;
+        m.failed += status.iter().filter(|s| s.as_deref().and_then(Status::parse) != Some(Status::Ok)).count() as u64;
+        Ok(())
+    }
+
+    /// Adds the counts of the modes file (or part) at `path`.
+    fn count_modes_file(&mut self, path: &Path) -> Result<(), FileError> {
+        self.count_modes(&Frame::read(path, Some(&[schema::modal::MODE_INDEX, col::STATUS]))?)
     }
 }
 
@@ -663,6 +693,9 @@ pub fn run_study(study: &Study, opts: &RunOptions<'_>, progress: &dyn Progress) 
         } else if f.complete && !has_parts(out) && (opts.resume || sharded) {
             let mut summary = Summary { already_complete: true, chunks: m.chunks, ..Summary::default() };
             count_statuses(&out.join("runs.parquet"), &mut summary)?;
+            if study.analyses.contains(&Analysis::Modes) {
+                summary.count_modes_file(&out.join("modes.parquet"))?;
+            }
             return Ok(summary);
         }
     }
@@ -815,6 +848,9 @@ pub fn run_study(study: &Study, opts: &RunOptions<'_>, progress: &dyn Progress) 
     } else {
         for c in &mine {
             count_statuses(&chunk_path(out, "runs", *c), &mut summary)?;
+            if study.analyses.contains(&Analysis::Modes) {
+                summary.count_modes_file(&chunk_path(out, "modes", *c))?;
+            }
         }
     }
     Ok(summary)
@@ -895,7 +931,13 @@ pub fn run_in_memory(study: &Study, stop: &AtomicBool, progress: &dyn Progress) 
     let modes = if study.analyses.contains(&Analysis::Modes) {
         let params: Vec<Parameter> = schema::parameter_columns().collect();
         let rows = chunk_modes(study, &params, 0..study.design.len());
-        Some(modal::modes_batch(&study.name, &rows, &study_metadata(study, schema::modes(), None))?)
+        let batch = modal::modes_batch(&study.name, &rows, &study_metadata(study, schema::modes(), None))?;
+        summary.count_modes(&Frame::from_batches(
+            "modes (in memory)",
+            Default::default(),
+            std::slice::from_ref(&batch),
+        )?)?;
+        Some(batch)
     } else {
         None
     };
@@ -1039,6 +1081,9 @@ pub fn assemble(study: &Study, dirs: &[PathBuf], out: &Path) -> Result<Summary, 
 fn summarize_folder(study: &Study, out: &Path, chunks: usize) -> Result<Summary, RunError> {
     let mut summary = Summary { chunks, ..Summary::default() };
     count_statuses(&out.join("runs.parquet"), &mut summary)?;
+    if study.analyses.contains(&Analysis::Modes) {
+        summary.count_modes_file(&out.join("modes.parquet"))?;
+    }
     match analysis::write_summaries(study, out) {
         Ok(_) => {}
         // Failed runs under failed = "fail": the rows are written, the summaries are not.

@@ -175,6 +175,10 @@ fn markdown(spec: &OatSpec, rows: &[SensitivityRow]) -> String {
     let mut md = format!("# Sensitivity of {}: g(x) = |x_max − x_min|\n\n{}\n\n", spec.name, spec.description);
     let axes: Vec<String> = params.iter().map(|p| param_label(p)).collect();
     let _ = writeln!(md, "Swept one at a time, the others at baseline: {}.", axes.join(", "));
+    if rows.is_empty() {
+        // The modes analysis alone writes modes.parquet, not metrics of runs.parquet.
+        let _ = writeln!(md, "\nruns.parquet holds no metrics of this study, so there is no g(x) to rank.");
+    }
     // Sections (analysis, mode) in the order they appear, which is the study's.
     let mut sections: Vec<(String, Option<String>)> = Vec::new();
     for r in rows {

@@ -130,3 +130,19 @@ def test_a_modes_study_returns_the_modes_table_the_cli_writes(tmp_path, cli, rep
     assert got.schema.equals(want.schema, check_metadata=False)
     for name in ("run", "suspension", "mode_index", "dominant", "frequency_hz", "damping_ratio"):
         assert got[name].to_pylist() == want[name].to_pylist(), name
+
+
+def test_a_modes_study_counts_its_linearisations():
+    """`.modes_summary` counts one linearisation per design point and suspension, and the rows."""
+    study = {
+        "name": "m",
+        "analyses": ["handling", "modes"],
+        "suspensions": ["S-II", "S-III"],
+        "design": {"kind": "oat", "axis": [{"name": "hydraulics.p0_mpa", "values": [0.5, 2.5, 3.5]}]},
+    }
+    r = dhis.run(study)
+    assert r.summary == dhis.Summary(6, 0, 0)
+    status = r.modes["status"].to_pylist()
+    assert r.modes_summary == dhis.ModesSummary(6, 0, len(status))
+    assert r.modes["mode_index"].to_pylist().count(1) == 6 and set(status) == {"ok"}
+    assert dhis.run({**study, "analyses": ["handling"]}).modes_summary is None

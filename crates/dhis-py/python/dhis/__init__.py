@@ -42,6 +42,7 @@ if TYPE_CHECKING:
 __all__ = [
     "Evaluation",
     "Model",
+    "ModesSummary",
     "RideResult",
     "RunResult",
     "SimulateResult",
@@ -575,6 +576,17 @@ class Summary(NamedTuple):
     """Rows with status failed (null metrics, the reason in ``message``)."""
 
 
+class ModesSummary(NamedTuple):
+    """The linearisations of a study's ``modes`` analysis, one per design point and suspension."""
+
+    ok: int
+    """Linearisations with their modes."""
+    failed: int
+    """Linearisations that failed (one row each in modes.parquet, the reason in ``message``)."""
+    rows: int
+    """Rows of modes.parquet (one per mode, one per failed linearisation)."""
+
+
 @dataclass(frozen=True)
 class RunResult:
     """What :func:`run` returns.
@@ -595,6 +607,8 @@ class RunResult:
     modes : pyarrow.Table or None
         modes.parquet when the study's analyses include ``modes``: every mode of the
         linearised car (frequency, damping ratio, dominant degree of freedom) per point.
+    modes_summary : ModesSummary or None
+        Its linearisations ok and failed and its rows, when the analyses include ``modes``.
     summary : Summary
         Rows ok, warned and failed.
     summaries_refused : str or None
@@ -610,6 +624,7 @@ class RunResult:
     markdown: str | None
     timeseries: pa.Table | None
     modes: pa.Table | None
+    modes_summary: ModesSummary | None
     summary: Summary
     summaries_refused: str | None
     out: Path | None
@@ -689,6 +704,9 @@ def run(
         markdown=r["markdown"],
         timeseries=r["timeseries"],
         modes=r["modes"],
+        modes_summary=None
+        if r["modes_ok"] is None
+        else ModesSummary(r["modes_ok"], r["modes_failed"], r["modes_rows"]),
         summary=Summary(r["ok"], r["warned"], r["failed"]),
         summaries_refused=r["summaries_refused"],
         out=Path(out) if out is not None else None,
