@@ -314,6 +314,26 @@ fn adaptive_agrees_with_rk4_at_0_1_ms_within_ten_times_its_tolerance() {
     }
 }
 
+/// Guards docs/model.md §8: the adaptive integrator's metrics depend neither on the sample
+/// grid nor on whether a time series is kept. The first step used to be the sample interval
+/// when that was below 1 ms, so a 0.1 ms time series moved every metric by rounding.
+#[test]
+fn handling_metrics_do_not_depend_on_the_sample_grid() {
+    for s in Suspension::ALL {
+        let m = model(&Params::default(), s);
+        let alone = dhis_model::run_handling_metrics(&m, &Manoeuvre::default(), Integrator::DEFAULT, None);
+        assert_eq!(alone.status, RunStatus::Ok, "{s}");
+        for interval in [5e-3, 0.04, 1e-4, 1e-5] {
+            let mut man = Manoeuvre::default();
+            man.sample_interval_s = interval;
+            let mut n = 0usize;
+            let sampled = run_handling(&m, &man, Integrator::DEFAULT, None, |_| n += 1);
+            assert_eq!(n, (8.0 / interval).round() as usize + 1, "{s}: {interval}");
+            assert_eq!(sampled, alone, "{s}: sampled every {interval} s");
+        }
+    }
+}
+
 fn dhis_with(r_g1: f64, r_g3: f64, tau_min: Option<f64>) -> Model {
     let mut p = Params::default();
     p.set("hydraulics.r_g12_pa_s_per_m3", r_g1).unwrap();

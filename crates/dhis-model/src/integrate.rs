@@ -508,7 +508,8 @@ fn dopri5<const N: usize, S: OdeSystem<N>>(
     let mut b = 0;
     let mut prev: Option<(f64, f64)> = None;
     let mut tmp = [0.0; N];
-    let mut h = span.sample_interval.min(1e-3).min(h_max);
+    // The first step does not depend on the sample grid, so neither do the steps nor the metrics.
+    let mut h = 1e-3_f64.min(h_max);
     let mut last_rejected = false;
     for &seg_end in &ends {
         // Restart the FSAL stage at every breakpoint: the derivative may jump there.

@@ -82,9 +82,9 @@ pub struct SteerTable {
 pub struct Manoeuvre {
     /// Simulated time, s. Default 8.
     pub duration_s: f64,
-    /// Interval of the recorded samples, from which metrics and time series are taken, s.
-    /// Default 5e-3. Peaks are refined between samples (parabolic vertex), so metrics at 5 ms
-    /// agree with 0.1 ms sampling to about 1e-6 relative.
+    /// Interval of the recorded samples of a time series (`dhis simulate`, `timeseries = true`),
+    /// s. Default 5e-3. The metrics come from the integrator's steps, refined where a peak lies
+    /// (docs/model.md §8), and do not depend on it; a fixed RK4 step must divide it.
     pub sample_interval_s: f64,
     /// Steering input. Default: the paper's sine-wave steer.
     pub steer: Steer,
@@ -306,7 +306,7 @@ pub static MANOEUVRE_PARAMETERS: &[ManoeuvreParam] = &[
         name: "manoeuvre.sample_interval_s",
         symbol: "Δt_s",
         unit: "s",
-        description: "sample interval of metrics and time series (at most 1e6 samples per run)",
+        description: "sample interval of time series (at most 1e6 samples per run; the metrics do not depend on it)",
         range: Range::new(1e-5, true, 10.0, true),
         get: |m| Some(m.sample_interval_s),
         set: |m, v| {
