@@ -100,7 +100,7 @@ fn a_second_process_on_the_same_folder_is_refused_and_nothing_mixes() {
 /// Fills `n` random parameter sets, each valid, spanning every model parameter's whole range:
 /// a tenth of the draws at each end, the rest log-uniform across the decades of wide ranges
 /// and uniform across narrow ones.
-fn random_sets(n: usize, seed: u64, params: &[Parameter]) -> Vec<Vec<f64>> {
+fn random_sets(n: usize, seed: u64, params: &[Parameter], base: &dhis_model::Setup) -> Vec<Vec<f64>> {
     let mut state = seed;
     let mut next = move || {
         state ^= state << 13;
@@ -110,7 +110,7 @@ fn random_sets(n: usize, seed: u64, params: &[Parameter]) -> Vec<Vec<f64>> {
     };
     let mut out = Vec::new();
     while out.len() < n {
-        let mut setup = dhis_model::Setup::default();
+        let mut setup = base.clone();
         let mut row = Vec::new();
         for p in params {
             let r = p.range();
@@ -136,10 +136,11 @@ fn random_sets(n: usize, seed: u64, params: &[Parameter]) -> Vec<Vec<f64>> {
     out
 }
 
-/// Runs `rows` of `params` as a points study through the library runner, handling and ride,
-/// S-II and S-III, and checks every row: a reason on every failed row, every metric present on
-/// every other (a NaN or infinity would have been stored as null), no caught panic.
-fn fuzz(dir: &Path, name: &str, params: &[Parameter], rows: &[Vec<f64>]) -> (usize, usize) {
+/// Runs `rows` of `params` as a points study through the library runner, handling (the
+/// manoeuvre `kind`), ride and modes, S-II and S-III, and checks every row: a reason on every
+/// failed row, every metric present on every other (a NaN or infinity would have been stored
+/// as null), no caught panic; in modes.parquet the same, and modes for every point.
+fn fuzz(dir: &Path, name: &str, kind: &str, params: &[Parameter], rows: &[Vec<f64>]) -> (usize, usize) {
     let header: Vec<&str> = params.iter().map(|p| p.name()).collect();
     let mut csv = header.join(",") + "\n";
     for r in rows {
@@ -151,7 +152,8 @@ fn fuzz(dir: &Path, name: &str, params: &[Parameter], rows: &[Vec<f64>]) -> (usi
         dir,
         &format!("{name}.toml"),
         &format!(
-            "name = \"{name}\"\nanalyses = [\"handling\", \"ride\"]\nsuspensions = [\"S-II\", \"S-III\"]\n\
+            "name = \"{name}\"\nanalyses = [\"handling\", \"ride\", \"modes\"]\n\
+             suspensions = [\"S-II\", \"S-III\"]\n[manoeuvre]\nkind = \"{kind}\"\n\
              [design]\nkind = \"points\"\ncsv = \"{name}.csv\"\n"
         ),
     );
@@ -201,6 +203,31 @@ fn fuzz(dir: &Path, name: &str, params: &[Parameter], rows: &[Vec<f64>]) -> (usi
         }
     }
     assert_eq!(summary.failed as usize, failed);
+
+    let modes = Frame::read(&dir.join(name).join("modes.parquet"), None).unwrap();
+    let (status, message) = (modes.text(col::STATUS).unwrap(), modes.text(col::MESSAGE).unwrap());
+    let (freq, zeta) =
+        (modes.float(schema::modal::FREQUENCY).unwrap(), modes.float(schema::modal::DAMPING_RATIO).unwrap());
+    let mut pairs = std::collections::BTreeSet::new();
+    for i in 0..modes.len() {
+        pairs.insert((modes.int(col::RUN).unwrap()[i], modes.text(col::SUSPENSION).unwrap()[i].clone()));
+        match status[i].as_deref() {
+            Some("failed") => {
+                let m = message[i].as_deref().unwrap_or_default();
+                assert!(!m.is_empty() && !m.contains("internal error"), "modes row {i}: {m:?}");
+            }
+            Some("ok") => assert!(
+                freq[i].is_some_and(f64::is_finite) && zeta[i].is_some_and(f64::is_finite),
+                "modes row {i}: {:?} Hz, ζ {:?}",
+                freq[i],
+                zeta[i]
+            ),
+            other => panic!("modes row {i}: status {other:?}"),
+        }
+    }
+    assert_eq!(pairs.len(), rows.len() * 2, "every point and suspension has its modes or its reason");
+    let m = summary.modes.unwrap();
+    assert_eq!((m.ok + m.failed, m.rows), (rows.len() as u64 * 2, modes.len() as u64));
     (f.len(), failed)
 }
 
@@ -208,17 +235,20 @@ fn fuzz(dir: &Path, name: &str, params: &[Parameter], rows: &[Vec<f64>]) -> (usi
 fn a_thousand_random_parameter_sets_over_every_valid_range_never_panic() {
     let dir = scratch("rel_fuzz");
     let model: Vec<Parameter> = registry::parameters().filter(|p| !p.is_manoeuvre() && !p.derived()).collect();
-    let rows = random_sets(1000, 0x5eed_d415, &model);
-    let (n, failed) = fuzz(&dir, "model", &model, &rows);
+    let rows = random_sets(1000, 0x5eed_d415, &model, &dhis_model::Setup::default());
+    let (n, failed) = fuzz(&dir, "model", "sine", &model, &rows);
     eprintln!("model parameters: {n} rows, {failed} failed with a reason, none panicked");
-    // The manoeuvre parameters of the default sine steer too, over their whole ranges (fewer
-    // sets: long manoeuvres cost).
-    let sine = dhis_model::Setup::default();
-    let manoeuvre: Vec<Parameter> =
-        registry::parameters().filter(|p| p.is_manoeuvre() && p.get(&sine).is_some()).collect();
-    let rows = random_sets(40, 0xfeed_beef, &manoeuvre);
-    let (n, failed) = fuzz(&dir, "manoeuvre", &manoeuvre, &rows);
-    eprintln!("manoeuvre parameters: {n} rows, {failed} failed with a reason, none panicked");
+    // The manoeuvre parameters of every manoeuvre too, over their whole ranges (fewer sets:
+    // long manoeuvres cost; the fishhook and the sine with dwell run their SIS first).
+    for (k, kind) in dhis_model::manoeuvre::KINDS.into_iter().enumerate() {
+        let mut setup = dhis_model::Setup::default();
+        setup.manoeuvre.steer = dhis_model::Steer::of_kind(kind).unwrap();
+        let manoeuvre: Vec<Parameter> =
+            registry::parameters().filter(|p| p.is_manoeuvre() && p.get(&setup).is_some()).collect();
+        let rows = random_sets(if kind == "sine" { 40 } else { 8 }, 0xfeed_beef + k as u64, &manoeuvre, &setup);
+        let (n, failed) = fuzz(&dir, kind, kind, &manoeuvre, &rows);
+        eprintln!("{kind} parameters ({}): {n} rows, {failed} failed with a reason, none panicked", manoeuvre.len());
+    }
 }
 
 #[test]

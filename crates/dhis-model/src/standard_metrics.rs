@@ -71,7 +71,7 @@ pub enum SisError {
     Failed(String),
     /// |a_y| never reached the top of the regression window.
     #[error(
-        "slowly increasing steer never reached {top_g:.3} g (the top of the regression window) by {end_deg}° at the handwheel; its peak was {peak_g:.3} g"
+        "slowly increasing steer never reached {top_g:.3} g (the top of the regression window) by {end_deg:.1}° at the handwheel; its peak was {peak_g:.3} g"
     )]
     NotReached {
         /// Top of the window, g.
@@ -84,6 +84,18 @@ pub enum SisError {
     /// Too few samples, or a flat line, in the window.
     #[error("slowly increasing steer: {0} samples in the regression window, too few for a line")]
     TooFewSamples(usize),
+    /// The manoeuvre's sample interval leaves fewer samples on the whole ramp than a line needs.
+    #[error(
+        "slowly increasing steer: {samples} samples over its {ramp_s:.3} s ramp at manoeuvre.sample_interval_s = {interval_s} s, too few to find A (a line needs 3)"
+    )]
+    Unsampled {
+        /// Samples from the start of the ramp to its end.
+        samples: usize,
+        /// Duration of the ramp, s.
+        ramp_s: f64,
+        /// The sample interval, s.
+        interval_s: f64,
+    },
 }
 
 /// The SIS run's result.
@@ -163,6 +175,13 @@ pub fn run_sis(
     });
     if let RunStatus::Failed(reason) = &run.status {
         return Err(SisError::Failed(reason.clone()));
+    }
+    if x.len() < 3 {
+        return Err(SisError::Unsampled {
+            samples: x.len(),
+            ramp_s: duration - SIS_START_S,
+            interval_s: sample_interval_s,
+        });
     }
     let handwheel_a_deg = handwheel_at_target(&x, &a, sis.target_g)?;
     Ok(SisResult { handwheel_a_deg, stats: run.stats })
@@ -371,6 +390,22 @@ pub fn yaw_rate_ratios(t: &[f64], r: &[f64], sign: f64, second_peak: f64, cos: f
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Guards the reason of an SIS the sample grid leaves unsampled: it used to read "never
+    /// reached 0.375 g … by 0° at the handwheel; its peak was 0.000 g".
+    #[test]
+    fn an_sis_with_too_few_samples_says_so_with_the_interval() {
+        let model = Model::new(&crate::Params::default(), crate::Suspension::Dhis).unwrap();
+        let sis = Sis { rate_deg_s: 1000.0, target_g: 0.3 };
+        let e = run_sis(&model, &sis, Integrator::DEFAULT, 0.5).unwrap_err();
+        assert!(matches!(e, SisError::Unsampled { samples: 1, .. }), "{e:?}");
+        assert_eq!(
+            e.to_string(),
+            "slowly increasing steer: 1 samples over its 0.270 s ramp at manoeuvre.sample_interval_s = 0.5 s, too few to find A (a line needs 3)"
+        );
+        // At the default interval the same ramp has its samples and finds A.
+        assert!(run_sis(&model, &sis, Integrator::DEFAULT, 5e-3).is_ok());
+    }
 
     fn grid(dt: f64, end: f64) -> Vec<f64> {
         (0..=(end / dt).round() as usize).map(|k| k as f64 * dt).collect()
