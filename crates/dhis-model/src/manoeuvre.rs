@@ -84,7 +84,8 @@ pub struct Manoeuvre {
     pub duration_s: f64,
     /// Interval of the recorded samples of a time series (`dhis simulate`, `timeseries = true`),
     /// s. Default 5e-3. The metrics come from the integrator's steps, refined where a peak lies
-    /// (docs/model.md §8), and do not depend on it; a fixed RK4 step must divide it.
+    /// (docs/model.md §8), and do not depend on it, except A of the fishhook and the sine with
+    /// dwell, fitted to the samples of their SIS ramp (§14). A fixed RK4 step must divide it.
     pub sample_interval_s: f64,
     /// Steering input. Default: the paper's sine-wave steer.
     pub steer: Steer,
@@ -306,7 +307,7 @@ pub static MANOEUVRE_PARAMETERS: &[ManoeuvreParam] = &[
         name: "manoeuvre.sample_interval_s",
         symbol: "Δt_s",
         unit: "s",
-        description: "sample interval of time series (at most 1e6 samples per run; the metrics do not depend on it)",
+        description: "sample interval of time series and of the SIS ramp (at most 1e6 samples per run)",
         range: Range::new(1e-5, true, 10.0, true),
         get: |m| Some(m.sample_interval_s),
         set: |m, v| {
