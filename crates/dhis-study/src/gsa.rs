@@ -331,32 +331,16 @@ pub fn summarize(spec: &GsaSpec, f: &Frame) -> Result<(Vec<SensitivityRow>, Stri
                     .collect();
                 // One batch of metrics per thread: a batch draws its resamples once for all
                 // its metrics (sobol_analyze_many).
-                let ready: Vec<(usize, &[f64])> = kept
-                    .iter()
-                    .enumerate()
-                    .filter_map(|(i, k)| match k {
-                        Some(Ok(k)) => Some((i, &k.y[..])),
-                        _ => None,
-                    })
-                    .collect();
+                let ready: Vec<&[f64]> = kept.iter().flatten().flatten().map(|k| &k.y[..]).collect();
                 let batch = ready.len().div_ceil(rayon::current_num_threads().max(1)).max(1);
-                let batches: Vec<Vec<Result<SobolIndices, GsaError>>> = ready
-                    .par_chunks(batch)
-                    .map(|metrics| {
-                        let ys: Vec<&[f64]> = metrics.iter().map(|&(_, y)| y).collect();
-                        sobol_analyze_many(&ys, d, spec.second_order, &boot)
-                    })
-                    .collect();
-                let mut indices: Vec<Option<Result<SobolIndices, GsaError>>> = kept.iter().map(|_| None).collect();
-                for (&(i, _), ix) in ready.iter().zip(batches.into_iter().flatten()) {
-                    indices[i] = Some(ix);
-                }
+                let batches: Vec<Vec<Result<SobolIndices, GsaError>>> =
+                    ready.par_chunks(batch).map(|ys| sobol_analyze_many(ys, d, spec.second_order, &boot)).collect();
+                // The batches hold the indices of the retained metrics in metric order.
+                let mut indices = batches.into_iter().flatten();
                 kept.into_iter()
-                    .zip(indices)
-                    .map(|(kept, ix)| match (kept, ix) {
-                        (Some(Ok(kept)), Some(ix)) => Some(Estimate::Sobol(Ok((kept, ix)))),
-                        (Some(Err(e)), _) => Some(Estimate::Sobol(Err(e))),
-                        _ => None,
+                    .map(|kept| match kept? {
+                        Ok(kept) => indices.next().map(|ix| Estimate::Sobol(Ok((kept, ix)))),
+                        Err(e) => Some(Estimate::Sobol(Err(e))),
                     })
                     .collect()
             }

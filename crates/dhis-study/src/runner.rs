@@ -283,9 +283,17 @@ impl Summary {
         Ok(())
     }
 
-    /// Adds the counts of the modes file (or part) at `path`.
-    fn count_modes_file(&mut self, path: &Path) -> Result<(), FileError> {
-        self.count_modes(&Frame::read(path, Some(&[schema::modal::MODE_INDEX, col::STATUS]))?)
+    /// Adds the counts of `study`'s files (or one chunk's parts), `path(kind)` giving the file of
+    /// kind `runs` or `modes`: the runs rows by status and, for the modes analysis, the modes.
+    fn count_files(&mut self, study: &Study, path: impl Fn(&str) -> PathBuf) -> Result<(), FileError> {
+        let runs = Frame::read(&path("runs"), Some(&[col::STATUS]))?;
+        for s in runs.text(col::STATUS)? {
+            self.count(s.as_deref().and_then(Status::parse).unwrap_or(Status::Failed));
+        }
+        if study.analyses.contains(&Analysis::Modes) {
+            self.count_modes(&Frame::read(&path("modes"), Some(&[schema::modal::MODE_INDEX, col::STATUS]))?)?;
+        }
+        Ok(())
     }
 }
 
@@ -692,10 +700,7 @@ pub fn run_study(study: &Study, opts: &RunOptions<'_>, progress: &dyn Progress) 
             remove_final_files(out)?;
         } else if f.complete && !has_parts(out) && (opts.resume || sharded) {
             let mut summary = Summary { already_complete: true, chunks: m.chunks, ..Summary::default() };
-            count_statuses(&out.join("runs.parquet"), &mut summary)?;
-            if study.analyses.contains(&Analysis::Modes) {
-                summary.count_modes_file(&out.join("modes.parquet"))?;
-            }
+            summary.count_files(study, |kind| out.join(format!("{kind}.parquet")))?;
             return Ok(summary);
         }
     }
@@ -847,10 +852,7 @@ pub fn run_study(study: &Study, opts: &RunOptions<'_>, progress: &dyn Progress) 
         clear_parts(&parts)?;
     } else {
         for c in &mine {
-            count_statuses(&chunk_path(out, "runs", *c), &mut summary)?;
-            if study.analyses.contains(&Analysis::Modes) {
-                summary.count_modes_file(&chunk_path(out, "modes", *c))?;
-            }
+            summary.count_files(study, |kind| chunk_path(out, kind, *c))?;
         }
     }
     Ok(summary)
@@ -981,14 +983,6 @@ fn clear_parts(parts: &Path) -> Result<(), FileError> {
     Ok(())
 }
 
-fn count_statuses(path: &Path, summary: &mut Summary) -> Result<(), FileError> {
-    let f = Frame::read(path, Some(&[col::STATUS]))?;
-    for s in f.text(col::STATUS)? {
-        summary.count(s.as_deref().and_then(Status::parse).unwrap_or(Status::Failed));
-    }
-    Ok(())
-}
-
 /// Reads the manifest of the parts under `dir`.
 pub fn read_manifest(dir: &Path) -> Result<Manifest, RunError> {
     let path = parts_dir(dir).join("manifest.json");
@@ -1080,10 +1074,7 @@ pub fn assemble(study: &Study, dirs: &[PathBuf], out: &Path) -> Result<Summary, 
 /// The status counts and the sensitivity summaries of the assembled files in `out`.
 fn summarize_folder(study: &Study, out: &Path, chunks: usize) -> Result<Summary, RunError> {
     let mut summary = Summary { chunks, ..Summary::default() };
-    count_statuses(&out.join("runs.parquet"), &mut summary)?;
-    if study.analyses.contains(&Analysis::Modes) {
-        summary.count_modes_file(&out.join("modes.parquet"))?;
-    }
+    summary.count_files(study, |kind| out.join(format!("{kind}.parquet")))?;
     match analysis::write_summaries(study, out) {
         Ok(_) => {}
         // Failed runs under failed = "fail": the rows are written, the summaries are not.
